@@ -1,0 +1,60 @@
+"""The controller interface: one call per simulation step once the loop has started perceiving.
+
+The episode loop builds a ``ControlInput`` each step from perception (no ground truth) and applies the
+returned ``ControlCommand``: ``speed_command is None`` hands the ego to SUMO's own driver (AUTOPILOT);
+otherwise the loop sets that speed for the next step (``v - a*dt`` while braking).
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+from typing import Any, Literal
+
+from vpi_sumo.records import Decision
+
+Mode = Literal["AUTOPILOT", "EMERGENCY"]
+
+
+@dataclass(frozen=True)
+class ControlInput:
+    t: float
+    dt: float
+    ego_speed: float  # m/s
+    distance: float  # d_t, bumper to pedestrian (m)
+    path_offset: float  # perpendicular distance pedestrian -> ego planned path (m)
+    away_speed: float  # <v_ped, n_away> (m/s), n_away = unit normal from the path toward the nearest safe zone
+    speed_toward_vehicle: float  # <v_ped, unit(bumper - ped)> (m/s), used by the rule-based baseline
+    decision: Decision | None = None  # set on the step the reasoner answered (a trigger), else None
+    has_triggered: bool = False
+
+
+@dataclass(frozen=True)
+class ControlCommand:
+    mode: Mode
+    tier: int = 0  # 0 = no braking, 1..4 = Table 2 tiers (rule-based full braking reports 4)
+    decel: float = 0.0  # commanded deceleration, m/s^2 (>= 0)
+    speed_command: float | None = None  # None = SUMO drives
+    resumed: bool = False  # the resume condition fired on this step: the loop resets HasTriggered
+    resume_reason: str = ""  # "spatial" | "temporal" | "behavioral"
+
+
+class Controller(ABC):
+    def __init__(self, config: dict[str, Any]) -> None:
+        self.config = config
+
+    @classmethod
+    def default_config(cls) -> dict[str, Any]:
+        return {}
+
+    @abstractmethod
+    def reset(self) -> None:
+        """Start of an episode: AUTOPILOT, no decision."""
+
+    @abstractmethod
+    def step(self, inp: ControlInput) -> ControlCommand: ...
+
+    @property
+    @abstractmethod
+    def alpha(self) -> float:
+        """The alpha in force (1.0 before any decision)."""

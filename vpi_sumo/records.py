@@ -1,0 +1,252 @@
+"""Plain records that flow between the layers of the closed loop.
+
+Data flows one way: SUMO state -> perception -> reasoning -> control -> SUMO. Each layer reads and writes
+only these records, so the renderer, the vision describers, the reasoners, the supervised baselines and the
+sweep runner plug in without knowing about each other or about libsumo.
+
+Conventions (world frame = SUMO network coordinates, metres):
+- headings are degrees in SUMO's convention: 0 = north (+y), clockwise positive, so east (+x) is 90;
+- speeds in m/s, times in s, distances in m;
+- intents are ``"yielding"`` / ``"non_yielding"``; age groups ``"child"`` / ``"adult"`` / ``"senior"``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, field
+from typing import Any, Literal
+
+AgeGroup = Literal["child", "adult", "senior"]
+Intent = Literal["yielding", "non_yielding"]
+Ambiguity = Literal["clear", "moderate", "high"]
+
+AGE_GROUPS: tuple[AgeGroup, ...] = ("child", "adult", "senior")
+INTENTS: tuple[Intent, ...] = ("yielding", "non_yielding")
+AMBIGUITIES: tuple[Ambiguity, ...] = ("clear", "moderate", "high")
+
+
+def heading_to_unit(heading_deg: float) -> tuple[float, float]:
+    """Unit vector (x, y) of a SUMO heading (0 = north, clockwise)."""
+    rad = math.radians(heading_deg)
+    return math.sin(rad), math.cos(rad)
+
+
+def unit_to_heading(dx: float, dy: float) -> float:
+    """SUMO heading in [0, 360) of the direction (dx, dy)."""
+    return math.degrees(math.atan2(dx, dy)) % 360.0
+
+
+# --------------------------------------------------------------------------------------------------------------
+# Perception: the state vector s_t and the trajectory buffer ({kinematic_data})
+# --------------------------------------------------------------------------------------------------------------
+
+KINEMATIC_FIELDS: tuple[str, ...] = (
+    "t", "veh_x", "veh_y", "veh_vx", "veh_vy", "ped_x", "ped_y", "ped_vx", "ped_vy", "distance",
+)
+
+
+@dataclass(frozen=True, slots=True)
+class StateVector:
+    """s_t = (x_veh, y_veh, v_veh_x, v_veh_y, x_ped, y_ped, v_ped_x, v_ped_y, d_t) at time t (paper Sec. 3.1).
+
+    The vehicle point is SUMO's vehicle position, the front bumper; pedestrian velocity is the finite
+    difference of positions; ``distance`` is the bumper-to-pedestrian distance d_t.
+    """
+
+    t: float
+    veh_x: float
+    veh_y: float
+    veh_vx: float
+    veh_vy: float
+    ped_x: float
+    ped_y: float
+    ped_vx: float
+    ped_vy: float
+    distance: float
+
+    def to_json(self) -> dict[str, float]:
+        return {k: round(float(getattr(self, k)), 4) for k in KINEMATIC_FIELDS}
+
+    @classmethod
+    def from_json(cls, row: dict[str, Any]) -> StateVector:
+        return cls(**{k: float(row[k]) for k in KINEMATIC_FIELDS})
+
+
+@dataclass(frozen=True)
+class TrajectoryBuffer:
+    """Every state from episode start t0 to the trigger, temporally ordered; ``dt`` is the sample period.
+
+    ``to_json()`` is the project's kinematic JSON format, shared by the simulator's buffers and the
+    real-world PIE exemplars (which are 10 fps, dt = 0.1):
+    ``{"dt": 0.05, "frames": [{"t": ..., "veh_x": ..., ..., "distance": ...}, ...]}``.
+    """
+
+    dt: float
+    states: tuple[StateVector, ...]
+
+    def to_json(self) -> dict[str, Any]:
+        return {"dt": self.dt, "frames": [s.to_json() for s in self.states]}
+
+    @classmethod
+    def from_json(cls, data: dict[str, Any]) -> TrajectoryBuffer:
+        return cls(dt=float(data["dt"]), states=tuple(StateVector.from_json(r) for r in data["frames"]))
+
+    def __len__(self) -> int:
+        return len(self.states)
+
+
+# --------------------------------------------------------------------------------------------------------------
+# Simulation ground truth: per-step visual cues of a pedestrian (what the renderer draws)
+# --------------------------------------------------------------------------------------------------------------
+
+Posture = Literal["walking", "standing"]
+Gesture = Literal["none", "raised_hand"]
+
+
+@dataclass(frozen=True, slots=True)
+class VisualCues:
+    """Visible attributes of one pedestrian at one step, produced by the cue model (simulation/cues.py).
+
+    They carry partial, not perfect, information about intent. ``gaze_heading_deg`` is the world heading of
+    the head (where the pedestrian looks); ``body_heading_deg`` the world heading of the torso.
+    """
+
+    body_heading_deg: float
+    gaze_heading_deg: float
+    posture: Posture
+    gesture: Gesture
+    phone: bool
+
+
+# --------------------------------------------------------------------------------------------------------------
+# What the renderer draws: one snapshot of the scene
+# --------------------------------------------------------------------------------------------------------------
+
+VehicleKind = Literal["ego", "vehicle", "parked"]
+
+
+@dataclass(frozen=True, slots=True)
+class VehicleView:
+    """A vehicle as a box. (x, y) is the FRONT-BUMPER centre (SUMO's position); heading as above."""
+
+    id: str
+    kind: VehicleKind
+    x: float
+    y: float
+    heading_deg: float
+    length: float = 4.6
+    width: float = 1.9
+    height: float = 1.5
+    speed: float = 0.0
+    color: tuple[int, int, int] = (90, 90, 200)  # BGR for OpenCV
+
+    def centre(self) -> tuple[float, float]:
+        ux, uy = heading_to_unit(self.heading_deg)
+        return self.x - ux * self.length / 2.0, self.y - uy * self.length / 2.0
+
+
+@dataclass(frozen=True, slots=True)
+class PedestrianView:
+    """A pedestrian as the renderer draws it: position (ground contact point), size by age, and cues."""
+
+    id: str
+    x: float
+    y: float
+    height_m: float
+    shoulder_width_m: float
+    age_group: AgeGroup
+    cues: VisualCues
+    walk_phase: float = 0.0  # radians, advances with distance walked; swings legs and arms
+    stooped: bool = False
+    cane: bool = False
+    is_target: bool = True
+
+
+@dataclass(frozen=True)
+class SceneSnapshot:
+    """Everything dynamic the renderers need at one instant (static geometry comes from the network)."""
+
+    t: float
+    ego: VehicleView
+    vehicles: tuple[VehicleView, ...] = ()
+    pedestrians: tuple[PedestrianView, ...] = ()
+    # recent positions per pedestrian id (oldest first), for the top-down view
+    tracks: dict[str, tuple[tuple[float, float], ...]] = field(default_factory=dict)
+    # the ego's planned path as a polyline (world frame), for the top-down corridor
+    ego_path: tuple[tuple[float, float], ...] = ()
+    path_half_width: float = 1.75
+    alpha: float = 1.0
+    trigger_radius: float = 15.0
+
+
+# --------------------------------------------------------------------------------------------------------------
+# Vision: the structured description of a frame
+# --------------------------------------------------------------------------------------------------------------
+
+
+@dataclass
+class PedestrianObservation:
+    """One pedestrian as a describer read it from an image. Free-text fields use short fixed phrases."""
+
+    location: str = ""  # e.g. "right side, 12 m ahead"
+    bbox: tuple[int, int, int, int] | None = None  # x0, y0, x1, y1 in pixels
+    distance_m: float | None = None
+    lateral_m: float | None = None  # + = right of the camera axis
+    height_m: float | None = None
+    orientation: str = ""  # "facing the roadway" | "parallel to the roadway" | "facing away from the roadway"
+    gaze: str = ""  # "toward the vehicle" | "toward the roadway" | "away" | "down"
+    posture: str = ""  # "walking" | "standing"
+    gesture: str = ""  # "raised hand" | "none"
+    distraction: str = ""  # "phone" | "none"
+    proximity: str = ""  # "on the crosswalk" | "at the curb" | "on the sidewalk" | "in the roadway"
+    demographic: AgeGroup | None = None
+    occluded: bool = False
+    confidence: float = 0.0
+
+
+@dataclass
+class Description:
+    """The paper's structured scene description: text (what a VLM would write) plus parsed fields."""
+
+    text: str
+    pedestrians: list[PedestrianObservation] = field(default_factory=list)  # target (nearest) first
+    demographic: AgeGroup | None = None  # from the "Demographic:" line
+    confidence: float = 0.0
+    source: str = ""  # describer name, e.g. "builtin" or "openai:Qwen/Qwen3-VL-8B-Instruct"
+    latency_s: float = 0.0
+
+    @property
+    def pedestrian_count(self) -> int:
+        return len(self.pedestrians)
+
+    def to_json(self) -> dict[str, Any]:
+        return asdict(self)
+
+
+# --------------------------------------------------------------------------------------------------------------
+# Reasoning: the decision at the trigger
+# --------------------------------------------------------------------------------------------------------------
+
+
+@dataclass
+class Decision:
+    """A reasoner's answer. ``fallback`` is True when the answer was unusable and the conservative default
+    (non-yielding) was applied; ``fallback_reason`` says why. ``extras`` carries log-only details
+    (model, prompt digest, token counts, reasoning text) for ``decisions.jsonl``."""
+
+    intent: Intent
+    age_group: AgeGroup | None = None
+    visual_analysis: str = ""
+    kinematic_analysis: str = ""
+    decision_text: str = ""
+    reason: str = ""
+    raw_text: str = ""
+    latency_s: float = 0.0
+    fallback: bool = False
+    fallback_reason: str = ""
+    extras: dict[str, Any] = field(default_factory=dict)
+
+    @classmethod
+    def conservative(cls, reason: str, **kw: Any) -> Decision:
+        """The paper's conservative fallback: treat as Non-Yielding (brake), record why."""
+        return cls(intent="non_yielding", fallback=True, fallback_reason=reason, **kw)

@@ -1,0 +1,27 @@
+"""The vision describer interface: a front-camera image in, the paper's structured description out."""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from typing import Any
+
+import numpy as np
+
+from vpi_sumo.records import Description
+
+
+class VisionDescriber(ABC):
+    def __init__(self, config: dict[str, Any]) -> None:
+        self.config = config
+
+    @classmethod
+    def default_config(cls) -> dict[str, Any]:
+        return {}
+
+    @abstractmethod
+    def describe(self, image: np.ndarray) -> Description:
+        """Describe a BGR uint8 image. Raises InputError for an unusable image and ModelCallError when a
+        model server fails; the reasoning layer turns the latter into the conservative fallback."""
+
+    def close(self) -> None:
+        """Release clients."""
