@@ -250,3 +250,36 @@ class Decision:
     def conservative(cls, reason: str, **kw: Any) -> Decision:
         """The paper's conservative fallback: treat as Non-Yielding (brake), record why."""
         return cls(intent="non_yielding", fallback=True, fallback_reason=reason, **kw)
+
+
+# --------------------------------------------------------------------------------------------------------------
+# One step of an episode's log (trajectories/<scenario>__<method>.csv) — what the metrics read
+# --------------------------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, slots=True)
+class StepRecord:
+    """One 20 Hz row of an episode. ``state`` is s_t; ``ttc`` is Eq. 11 (None when undefined)."""
+
+    t: float
+    state: StateVector
+    ego_speed: float  # |v_veh|, m/s
+    mode: str  # "AUTOPILOT" | "EMERGENCY"
+    tier: int  # 0..4
+    decel_cmd: float  # commanded deceleration, m/s^2 (0 when SUMO drives)
+    ttc: float | None
+    in_junction: bool
+    triggered: bool  # the trigger (Eq. 2) fired on this step
+    path_offset: float  # perpendicular distance pedestrian -> ego planned path (m)
+    ped_in_corridor: bool  # pedestrian inside the ego's path corridor ahead of the ego
+
+    def to_row(self) -> dict[str, Any]:
+        row: dict[str, Any] = {"time": round(self.t, 3)}
+        row.update({k: v for k, v in self.state.to_json().items() if k != "t"})
+        row.update(
+            ego_speed=round(self.ego_speed, 4), mode=self.mode, tier=self.tier,
+            decel_cmd=round(self.decel_cmd, 4), ttc="" if self.ttc is None else round(self.ttc, 4),
+            in_junction=int(self.in_junction), triggered=int(self.triggered),
+            path_offset=round(self.path_offset, 4), ped_in_corridor=int(self.ped_in_corridor),
+        )
+        return row
