@@ -1,0 +1,232 @@
+"""The mode machine of the tiered safety controller and its two variants (paper Sec. "Tiered safety
+controller", Table 2, Eqs. 6–9; Table 3 for the rule-based baseline).
+
+- ``TieredController`` ("tiered"): Mode = AUTOPILOT on a Yielding decision, EMERGENCY on Non-Yielding, switched
+  on the very step the decision arrives; α_demo from the decision's age group; Table 2 deceleration in
+  EMERGENCY; back to AUTOPILOT as soon as a resume condition (Eq. 6) holds.
+- ``UniformController`` ("uniform"): the same with α = 1 for every age (the paper's uniform variant).
+- ``RuleBasedBrakeController`` ("rule_brake"): the rule-based baseline's own braking. After the trigger it
+  checks the rule d < 9.35 m ∧ speed toward vehicle > 0.8 m/s every step and, once it fires, brakes at full
+  deceleration (not the tiers) until a resume condition with α = 1 holds.
+
+All three are pure state machines (no SUMO): the episode loop feeds a ``ControlInput`` per 0.05 s step and
+applies the ``ControlCommand``. Config keys and defaults are listed in docs/controller.md.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from vpi_sumo.control.base import ControlCommand, ControlInput, Controller, Mode
+from vpi_sumo.control.resume import should_resume
+from vpi_sumo.control.rules import rule_fires
+from vpi_sumo.control.tiers import DEFAULT_ALPHA, G, alpha_demo, d_trigger, tier_for_distance
+from vpi_sumo.errors import InputError
+from vpi_sumo.records import AGE_GROUPS, Decision
+
+BRAKING_ONSETS: tuple[str, str] = ("tier1", "d_trigger")
+
+
+def _resume_config() -> dict[str, Any]:
+    """Eqs. 6–9 constants, shared by every controller's default_config."""
+    return {
+        "spatial_factor": 3.5,
+        "stop_speed_mps": 0.1,
+        "stop_wait_s": 2.0,
+        "temporal_factor": 5.0,
+        "away_speed_mps": 0.5,
+        # C_spatial only while the pedestrian is not walking toward the path (see docs/controller.md)
+        "spatial_requires_not_approaching": True,
+    }
+
+
+def _positive(config: dict[str, Any], key: str, where: str) -> float:
+    try:
+        value = float(config[key])
+    except (TypeError, ValueError):
+        raise InputError(f"{where}.{key}: expected a number, got {config[key]!r}") from None
+    if not value > 0.0:
+        raise InputError(f"{where}.{key}: must be > 0, got {value}")
+    return value
+
+
+class _ModeMachine(Controller):
+    """State shared by the controllers: mode, α in force, t_stop, and the resume check."""
+
+    where = "controller"
+
+    def __init__(self, config: dict[str, Any]) -> None:
+        super().__init__(config)
+        self._g = _positive(config, "g", self.where)
+        for key in ("spatial_factor", "stop_speed_mps", "stop_wait_s", "temporal_factor"):
+            _positive(config, key, self.where)
+        self.reset()
+
+    def reset(self) -> None:
+        self._mode: Mode = "AUTOPILOT"
+        self._alpha = 1.0
+        self._decision: Decision | None = None
+        self._t_stop: float | None = None
+
+    @property
+    def alpha(self) -> float:
+        return self._alpha
+
+    @property
+    def mode(self) -> Mode:
+        return self._mode
+
+    @property
+    def t_stop(self) -> float | None:
+        """When the ego's speed first fell below ``stop_speed_mps`` in the current EMERGENCY (else None)."""
+        return self._t_stop
+
+    def _enter_emergency(self) -> None:
+        self._mode = "EMERGENCY"
+        self._t_stop = None
+
+    def _track_stop(self, inp: ControlInput) -> None:
+        if self._t_stop is None and inp.ego_speed < float(self.config["stop_speed_mps"]):
+            self._t_stop = inp.t
+
+    def _resume_reason(self, inp: ControlInput, alpha: float) -> str:
+        c = self.config
+        return should_resume(
+            path_offset=inp.path_offset, ego_speed=inp.ego_speed, t=inp.t, t_stop=self._t_stop,
+            distance=inp.distance, away_speed=inp.away_speed, alpha=alpha,
+            spatial_factor=float(c["spatial_factor"]), stop_speed=float(c["stop_speed_mps"]),
+            wait_s=float(c["stop_wait_s"]), temporal_factor=float(c["temporal_factor"]),
+            away_threshold=float(c["away_speed_mps"]),
+            spatial_requires_not_approaching=bool(c["spatial_requires_not_approaching"]),
+        )
+
+    def _resume(self, reason: str) -> ControlCommand:
+        self._mode = "AUTOPILOT"
+        self._t_stop = None
+        return ControlCommand(mode="AUTOPILOT", resumed=True, resume_reason=reason)
+
+    @staticmethod
+    def _brake(inp: ControlInput, tier: int, decel: float) -> ControlCommand:
+        # v − a·Δt, never negative; tier 0 in EMERGENCY holds the current speed (throttle 0, no brake)
+        return ControlCommand(mode="EMERGENCY", tier=tier, decel=decel,
+                              speed_command=max(0.0, inp.ego_speed - decel * inp.dt))
+
+
+class TieredController(_ModeMachine):
+    """Demographic-adaptive tiered braking (Table 2) with the resume conditions of Eqs. 6–9.
+
+    The α in force is set when a decision arrives, from ``Decision.age_group`` through the ``alpha`` table;
+    a missing or unknown age group uses the ``unknown_age`` group's α. Before any decision α = 1.0.
+    """
+
+    where = "controller.tiered"
+
+    @classmethod
+    def default_config(cls) -> dict[str, Any]:
+        return {
+            "alpha": dict(DEFAULT_ALPHA),
+            "unknown_age": "adult",
+            "g": G,
+            # "tier1": Table 2 from 18.70·α; "d_trigger": no deceleration above d_trigger = 9.35·α
+            "braking_onset": "tier1",
+            **_resume_config(),
+        }
+
+    def __init__(self, config: dict[str, Any]) -> None:
+        table = config.get("alpha")
+        if not isinstance(table, dict) or any(age not in AGE_GROUPS for age in table):
+            raise InputError(f"{self.where}.alpha: expected a table with keys among {', '.join(AGE_GROUPS)}")
+        # a partial table (e.g. only {"child": 1.6} for a sensitivity run) keeps the other defaults
+        table = {**self.default_config()["alpha"], **table}
+        for age in AGE_GROUPS:
+            table[age] = _positive(table, age, f"{self.where}.alpha")
+        config = {**config, "alpha": table}
+        if config.get("unknown_age") not in AGE_GROUPS:
+            raise InputError(f"{self.where}.unknown_age: must be one of {', '.join(AGE_GROUPS)}")
+        if config.get("braking_onset") not in BRAKING_ONSETS:
+            raise InputError(f"{self.where}.braking_onset: must be one of {', '.join(BRAKING_ONSETS)}")
+        super().__init__(config)
+
+    def alpha_for(self, decision: Decision) -> float:
+        return alpha_demo(decision.age_group, self.config["alpha"], self.config["unknown_age"])
+
+    def step(self, inp: ControlInput) -> ControlCommand:
+        if inp.decision is not None:
+            self._decision = inp.decision
+            self._alpha = self.alpha_for(inp.decision)
+            if inp.decision.intent == "non_yielding":
+                self._enter_emergency()
+            else:
+                self._mode = "AUTOPILOT"
+        if self._mode == "AUTOPILOT":
+            return ControlCommand(mode="AUTOPILOT")
+        self._track_stop(inp)
+        reason = self._resume_reason(inp, self._alpha)
+        if reason:
+            return self._resume(reason)
+        tier, decel = tier_for_distance(inp.distance, self._alpha, self._g)
+        if self.config["braking_onset"] == "d_trigger" and inp.distance >= d_trigger(self._alpha):
+            tier, decel = 0, 0.0
+        return self._brake(inp, tier, decel)
+
+
+class UniformController(TieredController):
+    """The paper's uniform variant: the tiered controller with α = 1 for every age group."""
+
+    where = "controller.uniform"
+
+    @classmethod
+    def default_config(cls) -> dict[str, Any]:
+        config = super().default_config()
+        config["alpha"] = {age: 1.0 for age in AGE_GROUPS}
+        return config
+
+
+class RuleBasedBrakeController(_ModeMachine):
+    """The rule-based baseline's own braking (Table 3): full deceleration once the rule fires.
+
+    Every step with ``has_triggered`` set and the ego in AUTOPILOT, the rule d < ``rule_distance_m`` ∧
+    speed toward vehicle > ``rule_speed_mps`` is checked; when it fires the mode turns EMERGENCY with
+    ``full_brake_g``·g (reported as tier 4) until a resume condition with α = ``alpha`` (1.0) holds. The
+    reasoner's decision is ignored. ``fired`` says whether the rule fired at least once this episode: it is
+    the baseline's prediction (non-yielding if fired).
+    """
+
+    where = "controller.rule_brake"
+
+    @classmethod
+    def default_config(cls) -> dict[str, Any]:
+        return {
+            "rule_distance_m": 9.35,
+            "rule_speed_mps": 0.8,
+            "full_brake_g": 1.0,
+            "alpha": 1.0,
+            "g": G,
+            **_resume_config(),
+        }
+
+    def __init__(self, config: dict[str, Any]) -> None:
+        for key in ("rule_distance_m", "full_brake_g", "alpha"):
+            _positive(config, key, self.where)
+        super().__init__(config)
+
+    def reset(self) -> None:
+        super().reset()
+        self.fired = False
+        self.fire_time: float | None = None
+
+    def step(self, inp: ControlInput) -> ControlCommand:
+        c = self.config
+        if self._mode == "AUTOPILOT":
+            if not (inp.has_triggered and rule_fires(inp.distance, inp.speed_toward_vehicle,
+                                                     float(c["rule_distance_m"]), float(c["rule_speed_mps"]))):
+                return ControlCommand(mode="AUTOPILOT")
+            if not self.fired:
+                self.fired, self.fire_time = True, inp.t
+            self._alpha = float(c["alpha"])
+            self._enter_emergency()
+        self._track_stop(inp)
+        reason = self._resume_reason(inp, self._alpha)
+        if reason:
+            return self._resume(reason)
+        return self._brake(inp, 4, float(c["full_brake_g"]) * self._g)
