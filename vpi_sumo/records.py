@@ -272,6 +272,10 @@ class StepRecord:
     triggered: bool  # the trigger (Eq. 2) fired on this step
     path_offset: float  # perpendicular distance pedestrian -> ego planned path (m)
     ped_in_corridor: bool  # pedestrian inside the ego's path corridor ahead of the ego
+    # metres travelled by the ego since episode start (None: not recorded; metrics then integrate ego_speed)
+    odometer: float | None = None
+    # traversal reference point when nothing triggers: the ego's first in-junction step within the 15 m zone
+    zone_entry: bool = False
 
     def to_row(self) -> dict[str, Any]:
         row: dict[str, Any] = {"time": round(self.t, 3)}
@@ -281,5 +285,6 @@ class StepRecord:
             decel_cmd=round(self.decel_cmd, 4), ttc="" if self.ttc is None else round(self.ttc, 4),
             in_junction=int(self.in_junction), triggered=int(self.triggered),
             path_offset=round(self.path_offset, 4), ped_in_corridor=int(self.ped_in_corridor),
+            odometer="" if self.odometer is None else round(self.odometer, 4), zone_entry=int(self.zone_entry),
         )
         return row
