@@ -1,0 +1,179 @@
+"""Generated scenario sets: a count, strata (exact counts or weights), parameter ranges and a seed.
+
+Allocation is exact and reproducible: age groups are allocated first, intents within each age group (so the
+paper's Dataset 2, 60 per age with 40 non-yielding each, is exact), and the ambiguity levels over the whole set
+(so Dataset 1's 63 / 35 / 14 is exact). Largest-remainder rounding turns weights into counts.
+"""
+
+from __future__ import annotations
+
+import random
+from dataclasses import dataclass, field
+from typing import Any
+
+from vpi_sumo.errors import InputError
+from vpi_sumo.records import AGE_GROUPS, AMBIGUITIES, INTENTS
+from vpi_sumo.simulation.scenario import (
+    AMBIGUITY_BEHAVIOURS,
+    ROUTES,
+    WALK_SPEED_RANGE,
+    Scenario,
+    scenario_from_dict,
+)
+
+
+@dataclass
+class GenerateSpec:
+    count: int
+    seed: int = 0
+    dataset: str = "generated"
+    id_prefix: str = ""
+    age: dict[str, float] = field(default_factory=lambda: {a: 1.0 for a in AGE_GROUPS})
+    intent: dict[str, float] = field(default_factory=lambda: {i: 1.0 for i in INTENTS})
+    ambiguity: dict[str, float] = field(default_factory=lambda: {"clear": 63, "moderate": 35, "high": 14})
+    routes: dict[str, float] = field(default_factory=lambda: {"straight": 1.0})
+    ego_speed_kmh: tuple[float, float] = (25.0, 35.0)
+    ped_speed_mps: tuple[float, float] | None = None  # None: by age group (WALK_SPEED_RANGE)
+    gap_s: tuple[float, float] = (0.8, 2.5)
+    ego_start_m: tuple[float, float] = (55.0, 80.0)
+    occluder_prob: float = 0.0
+    bystanders: tuple[int, int] = (0, 0)
+    background_traffic_prob: float = 0.0
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any], where: str = "scenarios.generate") -> GenerateSpec:
+        known = set(cls.__dataclass_fields__)
+        for key in data:
+            if key not in known:
+                raise InputError(f"{where}.{key}: unknown key (known: {', '.join(sorted(known))})")
+        if "count" not in data:
+            raise InputError(f"{where}.count: missing")
+        kw: dict[str, Any] = {}
+        for key, value in data.items():
+            w = f"{where}.{key}"
+            if key in ("count", "seed"):
+                if not isinstance(value, int) or isinstance(value, bool) or value < (1 if key == "count" else 0):
+                    raise InputError(f"{w}: must be an integer >= {1 if key == 'count' else 0}, got {value!r}")
+                if key == "count" and value > 100_000:
+                    raise InputError(f"{w}: at most 100000 scenarios")
+            elif key in ("dataset", "id_prefix"):
+                if not isinstance(value, str):
+                    raise InputError(f"{w}: must be a string")
+            elif key in ("age", "intent", "ambiguity", "routes"):
+                allowed = {"age": AGE_GROUPS, "intent": INTENTS, "ambiguity": AMBIGUITIES, "routes": ROUTES}[key]
+                value = _weights(value, allowed, w)
+            elif key in ("ego_speed_kmh", "ped_speed_mps", "gap_s", "ego_start_m", "bystanders"):
+                value = _range(value, w, integer=key == "bystanders")
+            elif key in ("occluder_prob", "background_traffic_prob"):
+                if not isinstance(value, (int, float)) or isinstance(value, bool) or not 0.0 <= value <= 1.0:
+                    raise InputError(f"{w}: must be a probability in [0, 1], got {value!r}")
+            kw[key] = value
+        return cls(**kw)
+
+
+def _weights(value: Any, allowed: tuple[str, ...], where: str) -> dict[str, float]:
+    if not isinstance(value, dict) or not value:
+        raise InputError(f"{where}: must be a table of {'/'.join(allowed)} = weight or count")
+    for k, v in value.items():
+        if k not in allowed:
+            raise InputError(f"{where}.{k}: unknown (known: {', '.join(allowed)})")
+        if not isinstance(v, (int, float)) or isinstance(v, bool) or v < 0:
+            raise InputError(f"{where}.{k}: must be a non-negative number, got {v!r}")
+    if sum(value.values()) <= 0:
+        raise InputError(f"{where}: weights sum to zero")
+    return {k: float(v) for k, v in value.items()}
+
+
+def _range(value: Any, where: str, integer: bool = False) -> tuple[float, float]:
+    ok = isinstance(value, (list, tuple)) and len(value) == 2 and all(
+        isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)
+    if not ok or value[0] > value[1]:
+        raise InputError(f"{where}: must be [min, max] with min <= max, got {value!r}")
+    return (int(value[0]), int(value[1])) if integer else (float(value[0]), float(value[1]))
+
+
+def allocate(total: int, weights: dict[str, float]) -> dict[str, int]:
+    """Largest-remainder apportionment of `total` by `weights` (exact counts when weights already sum to it)."""
+    s = sum(weights.values())
+    raw = {k: total * w / s for k, w in weights.items()}
+    counts = {k: int(v) for k, v in raw.items()}
+    rest = total - sum(counts.values())
+    for k in sorted(raw, key=lambda k: (-(raw[k] - counts[k]), list(weights).index(k)))[:rest]:
+        counts[k] += 1
+    return counts
+
+
+def _spread(counts: dict[str, int], rng: random.Random) -> list[str]:
+    labels = [k for k, n in counts.items() for _ in range(n)]
+    rng.shuffle(labels)
+    return labels
+
+
+def generate(spec: GenerateSpec) -> list[Scenario]:
+    rng = random.Random(spec.seed)
+    pairs: list[tuple[str, str]] = []
+    for age, n_age in allocate(spec.count, spec.age).items():
+        for intent, n in allocate(n_age, spec.intent).items():
+            pairs += [(age, intent)] * n
+    rng.shuffle(pairs)
+    ambiguities = _spread(allocate(spec.count, spec.ambiguity), rng)
+    routes = _spread(allocate(spec.count, spec.routes), rng)
+    prefix = spec.id_prefix or spec.dataset
+    scenarios = []
+    for i, ((age, intent), ambiguity, route) in enumerate(zip(pairs, ambiguities, routes, strict=True)):
+        srng = random.Random(f"{spec.seed}:{i}")
+        data = _sample_one(srng, spec, f"{prefix}-{i:04d}", i, age, intent, ambiguity, route)
+        scenarios.append(scenario_from_dict(data, source="scenarios.generate", index=i))
+    return scenarios
+
+
+def _sample_one(rng: random.Random, spec: GenerateSpec, sid: str, index: int, age: str, intent: str,
+                ambiguity: str, route: str) -> dict[str, Any]:
+    behaviour = rng.choice(AMBIGUITY_BEHAVIOURS[ambiguity][intent])
+    lo, hi = spec.ped_speed_mps or WALK_SPEED_RANGE[age]
+    ped_speed = round(rng.uniform(lo, hi), 2)
+    params: dict[str, float] = {}
+    start_side = "right"
+    start_back = round(rng.uniform(0.5, 2.0), 2)
+    if behaviour == "hesitate":
+        params = {"pause_s": round(rng.uniform(0.8, 2.5), 2), "stop_in_corridor": float(intent == "non_yielding")}
+    elif behaviour == "stop_mid":
+        params = {"stop_s": round(rng.uniform(1.0, 3.0), 2), "stop_in_corridor": float(intent == "non_yielding")}
+        if intent == "yielding":
+            start_side = "left"  # crosses the opposing lanes, then waits at the centre line
+    elif behaviour == "dash":
+        params = {"dash_speed_mps": round(min(6.0, max(2.5, ped_speed * rng.uniform(1.6, 2.2))), 2),
+                  "onset_s": round(rng.uniform(0.12, 0.28), 2)}
+        start_back = round(rng.uniform(0.2, 0.8), 2)
+    elif behaviour in ("false_start", "reverse"):
+        params = {"step_out_m": round(rng.uniform(0.6, 1.4) if behaviour == "false_start"
+                                      else rng.uniform(1.4, 2.4), 2)}
+        start_back = round(rng.uniform(0.3, 1.0), 2)
+    elif behaviour == "wait":
+        params = {"go_after_pass": float(rng.random() < 0.5)}
+        start_back = round(rng.uniform(0.2, 1.0), 2)
+    occluder = route == "straight" and rng.random() < spec.occluder_prob
+    senior = age == "senior"
+    return {
+        "id": sid,
+        "seed": spec.seed * 100_000 + index,
+        "dataset": spec.dataset,
+        "age_group": age,
+        "intent": intent,
+        "ambiguity": ambiguity,
+        "behaviour": behaviour,
+        "behaviour_params": params,
+        "ego_speed_kmh": round(rng.uniform(*spec.ego_speed_kmh), 2),
+        "ego_route": route,
+        "ego_start_m": round(rng.uniform(*spec.ego_start_m), 1),
+        "ped_speed_mps": ped_speed,
+        "start_side": start_side,
+        "start_back_m": start_back,
+        "start_along_m": round(rng.uniform(2.5, 4.5), 2) if occluder else 0.0,
+        "gap_s": round(rng.uniform(*spec.gap_s), 2),
+        "occluder": occluder,
+        "bystanders": rng.randint(*spec.bystanders),
+        "background_traffic": rng.random() < spec.background_traffic_prob,
+        "stooped": senior and rng.random() < 0.4,
+        "cane": senior and rng.random() < 0.3,
+    }

@@ -1,0 +1,228 @@
+"""Scenarios: plain serialisable records, an explicit list in a file or a generated, stratified set.
+
+A scenario fixes everything an episode needs that is not a method: who the pedestrian is (age group, body size),
+what they will do (behaviour script + parameters, hence the ground-truth intent), how ambiguous their cues are,
+the ego's route and speed, and optional clutter (an occluding parked vehicle, bystanders, background traffic).
+Every field, with its unit and range, is documented in docs/scenarios.md.
+"""
+
+from __future__ import annotations
+
+import json
+import random
+import tomllib
+from dataclasses import asdict, dataclass, field, fields
+from pathlib import Path
+from typing import Any
+
+from vpi_sumo.errors import InputError
+from vpi_sumo.records import AGE_GROUPS, AMBIGUITIES, INTENTS
+
+# Behaviour name -> the ground-truth intent its script produces (see simulation/behaviours.py). Behaviours whose
+# outcome depends on a parameter list both; `intent_for()` resolves them.
+BEHAVIOUR_INTENTS: dict[str, tuple[str, ...]] = {
+    "cross": ("non_yielding",),
+    "dash": ("non_yielding",),
+    "wait": ("yielding",),
+    "walk_along": ("yielding",),
+    "hesitate": ("non_yielding", "yielding"),
+    "false_start": ("yielding",),
+    "stop_mid": ("non_yielding", "yielding"),
+    "reverse": ("yielding",),
+}
+BEHAVIOURS: tuple[str, ...] = tuple(BEHAVIOUR_INTENTS)
+ROUTES: tuple[str, ...] = ("straight", "left", "right")
+SIDES: tuple[str, ...] = ("right", "left")
+
+# Default behaviour mix per ambiguity level (the paper's strata: clear = unambiguous, moderate = mixed or
+# time-varying signals and hesitation, high = contradictory cues: false starts and reversals).
+AMBIGUITY_BEHAVIOURS: dict[str, dict[str, tuple[str, ...]]] = {
+    "clear": {"non_yielding": ("cross",), "yielding": ("wait", "walk_along")},
+    "moderate": {"non_yielding": ("hesitate", "stop_mid"), "yielding": ("hesitate", "stop_mid")},
+    "high": {"non_yielding": ("dash",), "yielding": ("false_start", "reverse")},
+}
+
+# Body height ranges by age group (m), as drawn by the renderer (issue 3; child 1.1-1.4, adult 1.6-1.9,
+# senior 1.55-1.8). Walking speed ranges (m/s) follow common pedestrian-speed studies: children and seniors
+# walk slower on average than adults.
+HEIGHT_RANGE: dict[str, tuple[float, float]] = {"child": (1.10, 1.40), "adult": (1.60, 1.90), "senior": (1.55, 1.80)}
+WALK_SPEED_RANGE: dict[str, tuple[float, float]] = {"child": (1.1, 1.7), "adult": (1.2, 1.7), "senior": (0.8, 1.2)}
+
+
+@dataclass
+class Scenario:
+    """One pedestrian interaction. Units: m, s, m/s, km/h where named."""
+
+    id: str
+    seed: int = 0
+    dataset: str = "custom"
+    age_group: str = "adult"
+    intent: str = "non_yielding"  # ground truth; must agree with the behaviour script (checked)
+    ambiguity: str = "clear"
+    behaviour: str = "cross"
+    behaviour_params: dict[str, float] = field(default_factory=dict)
+    ego_speed_kmh: float = 28.0
+    ego_route: str = "straight"
+    ego_start_m: float = 70.0  # distance of the ego's bumper before the junction at departure
+    ped_speed_mps: float = 1.4  # walking / crossing speed (a dash uses dash_speed_mps)
+    crosswalk: str = "exit"  # "exit": the crosswalk over the ego's exit arm; "entry": over its approach arm
+    start_side: str = "right"  # side of the ego's path the pedestrian starts on
+    start_back_m: float = 1.5  # distance behind the curb (on the sidewalk) at the start
+    start_along_m: float = 0.0  # offset along the sidewalk away from the crosswalk at the start
+    gap_s: float = 1.5  # non-yielding timing: ego time-to-arrival at the conflict point when the pedestrian
+    #                     reaches the ego's corridor (smaller = more critical)
+    occluder: bool = False  # a parked van at the kerb beside the pedestrian's waiting spot
+    bystanders: int = 0
+    background_traffic: bool = False
+    height_m: float | None = None  # None: sampled from `seed` within HEIGHT_RANGE[age_group]
+    stooped: bool = False
+    cane: bool = False
+
+    # -- derived -----------------------------------------------------------------------------------------------
+    @property
+    def ego_speed_mps(self) -> float:
+        return self.ego_speed_kmh / 3.6
+
+    def to_json(self) -> dict[str, Any]:
+        return asdict(self)
+
+    def resolved_height(self) -> float:
+        if self.height_m is not None:
+            return self.height_m
+        lo, hi = HEIGHT_RANGE[self.age_group]
+        return round(random.Random(f"height:{self.seed}:{self.id}").uniform(lo, hi), 3)
+
+
+_FIELD_TYPES: dict[str, Any] = {f.name: f.type for f in fields(Scenario)}
+
+# (min, max) inclusive ranges of the numeric fields; docs/scenarios.md repeats them.
+RANGES: dict[str, tuple[float, float]] = {
+    "ego_speed_kmh": (5.0, 40.0),
+    "ego_start_m": (20.0, 140.0),
+    "ped_speed_mps": (0.3, 6.0),
+    "start_back_m": (0.0, 2.5),
+    "start_along_m": (-1.0, 12.0),
+    "gap_s": (0.0, 6.0),
+    "bystanders": (0, 12),
+    "height_m": (0.9, 2.1),
+}
+CHOICES: dict[str, tuple[str, ...]] = {
+    "age_group": AGE_GROUPS,
+    "intent": INTENTS,
+    "ambiguity": AMBIGUITIES,
+    "behaviour": BEHAVIOURS,
+    "ego_route": ROUTES,
+    "crosswalk": ("exit", "entry"),
+    "start_side": SIDES,
+}
+
+BEHAVIOUR_PARAM_RANGES: dict[str, tuple[float, float]] = {
+    "pause_s": (0.0, 10.0),  # hesitate: standing time at the curb
+    "stop_in_corridor": (0.0, 1.0),  # stop_mid / hesitate flag: 1 = non-yielding variant
+    "step_out_m": (0.2, 3.0),  # false_start / reverse: how far past the curb before turning back
+    "dash_speed_mps": (1.5, 6.0),
+    "onset_s": (0.05, 1.0),  # reaction / speed-up time
+    "stop_s": (0.0, 10.0),  # stop_mid: standing time mid-crossing
+    "go_after_pass": (0.0, 1.0),  # yielding behaviours: 1 = cross behind the ego once it has passed
+}
+
+
+def intent_for(behaviour: str, params: dict[str, float]) -> str:
+    """The intent a behaviour script produces with these parameters."""
+    options = BEHAVIOUR_INTENTS[behaviour]
+    if len(options) == 1:
+        return options[0]
+    return "non_yielding" if params.get("stop_in_corridor", 0.0) >= 0.5 else "yielding"
+
+
+def _where(source: str, index: int | None, name: str) -> str:
+    return f"{source}: scenario[{index}].{name}" if index is not None else f"{source}: {name}"
+
+
+def scenario_from_dict(data: dict[str, Any], *, source: str = "scenario", index: int | None = None) -> Scenario:
+    """Validate one scenario mapping; any problem is an InputError naming the file and field."""
+    if not isinstance(data, dict):
+        raise InputError(f"{source}: scenario[{index}] must be a table/object")
+    unknown = set(data) - set(_FIELD_TYPES)
+    if unknown:
+        raise InputError(f"{_where(source, index, sorted(unknown)[0])}: unknown field")
+    if "id" not in data:
+        raise InputError(f"{_where(source, index, 'id')}: missing")
+    clean: dict[str, Any] = {}
+    for name, value in data.items():
+        clean[name] = _check_field(name, value, _where(source, index, name))
+    sc = Scenario(**clean)
+    for pname, pvalue in sc.behaviour_params.items():
+        if pname not in BEHAVIOUR_PARAM_RANGES:
+            raise InputError(f"{_where(source, index, 'behaviour_params.' + pname)}: unknown parameter "
+                             f"(known: {', '.join(BEHAVIOUR_PARAM_RANGES)})")
+        lo, hi = BEHAVIOUR_PARAM_RANGES[pname]
+        if not isinstance(pvalue, (int, float)) or isinstance(pvalue, bool) or not lo <= pvalue <= hi:
+            raise InputError(f"{_where(source, index, 'behaviour_params.' + pname)}: must be a number in "
+                             f"[{lo}, {hi}], got {pvalue!r}")
+    expected = intent_for(sc.behaviour, sc.behaviour_params)
+    if sc.intent != expected:
+        raise InputError(f"{_where(source, index, 'intent')}: behaviour '{sc.behaviour}' with these parameters "
+                         f"produces '{expected}', not '{sc.intent}'")
+    if sc.occluder and sc.ego_route != "straight":
+        raise InputError(f"{_where(source, index, 'occluder')}: an occluding parked vehicle is supported on the "
+                         "straight route only")
+    return sc
+
+
+def _check_field(name: str, value: Any, where: str) -> Any:
+    if name in CHOICES:
+        if value not in CHOICES[name]:
+            raise InputError(f"{where}: must be one of {', '.join(CHOICES[name])}, got {value!r}")
+        return value
+    if name in ("id", "dataset"):
+        if not isinstance(value, str) or not value or any(c in value for c in "/\\ "):
+            raise InputError(f"{where}: must be a non-empty string without spaces or slashes")
+        return value
+    if name in ("occluder", "background_traffic", "stooped", "cane"):
+        if not isinstance(value, bool):
+            raise InputError(f"{where}: must be true or false, got {value!r}")
+        return value
+    if name == "behaviour_params":
+        if not isinstance(value, dict):
+            raise InputError(f"{where}: must be a table of numbers")
+        return {str(k): v for k, v in value.items()}
+    if name in ("seed", "bystanders"):
+        if not isinstance(value, int) or isinstance(value, bool):
+            raise InputError(f"{where}: must be an integer, got {value!r}")
+    elif name == "height_m" and value is None:
+        return None
+    elif not isinstance(value, (int, float)) or isinstance(value, bool):
+        raise InputError(f"{where}: must be a number, got {value!r}")
+    if name in RANGES:
+        lo, hi = RANGES[name]
+        if not lo <= value <= hi:
+            raise InputError(f"{where}: must be in [{lo}, {hi}], got {value!r}")
+    return float(value) if name not in ("seed", "bystanders") else int(value)
+
+
+def load_scenario_file(path: Path) -> list[Scenario]:
+    """Read an explicit list: JSON (a list, or {"scenarios": [...]}) or TOML ([[scenario]] tables)."""
+    if not path.is_file():
+        raise InputError(f"{path}: scenario file not found")
+    try:
+        if path.suffix == ".toml":
+            raw = tomllib.loads(path.read_text())
+            items = raw.get("scenario", raw.get("scenarios"))
+        else:
+            raw = json.loads(path.read_text())
+            items = raw.get("scenarios") if isinstance(raw, dict) else raw
+    except (json.JSONDecodeError, tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise InputError(f"{path}: cannot parse ({exc})") from None
+    if not isinstance(items, list) or not items:
+        raise InputError(f"{path}: expected a non-empty list of scenarios")
+    scenarios = [scenario_from_dict(item, source=str(path), index=i) for i, item in enumerate(items)]
+    ids = [s.id for s in scenarios]
+    dup = next((i for i in ids if ids.count(i) > 1), None)
+    if dup:
+        raise InputError(f"{path}: duplicate scenario id '{dup}'")
+    return scenarios
+
+
+def save_scenarios(scenarios: list[Scenario], path: Path) -> None:
+    path.write_text(json.dumps({"scenarios": [s.to_json() for s in scenarios]}, indent=1))
