@@ -41,6 +41,9 @@ class ReasonerInput:
     frame: np.ndarray | None = None  # BGR uint8, 720 x 1280 x 3, the front camera at the trigger
     description: Description | None = None
     ground_truth: GroundTruth | None = None
+    # the describer raised ModelCallError: description is None and this holds the error text; reasoners that
+    # use vision then apply the conservative fallback
+    vision_error: str | None = None
 
 
 class Reasoner(ABC):
