@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 from pathlib import Path
 
 from vpi_sumo.simulation import network
@@ -42,33 +41,10 @@ def _cmd_build(args: argparse.Namespace) -> int:
     return 0
 
 
-def trigger_geometry(layout: network.TownLayout, turn: str = "straight") -> dict[str, float]:
-    """Distances along the ego's path that decide whether the trigger (Eq. 2) can fire in the junction.
-
-    For a straight crossing the exit crosswalk is on the arm opposite the entry; distances are measured
-    from the junction polygon's border on the approach, along the approach axis.
-    """
-    xs = [p[0] for p in layout.junction_shape]
-    ys = [p[1] for p in layout.junction_shape]
-    cx, cy = layout.centre
-    entry_y = min(ys)  # the ego drives north from the south arm: it enters the polygon at its lowest y
-    exit_mid = layout.crossing_middle["N"]
-    entry_mid = layout.crossing_middle["S"]
-    return {
-        "junction_x_min": min(xs), "junction_x_max": max(xs), "junction_y_min": min(ys), "junction_y_max": max(ys),
-        "entry_crosswalk_centre_y": entry_mid[1], "exit_crosswalk_centre_y": exit_mid[1],
-        "entry_to_exit_crosswalk_centre": exit_mid[1] - entry_y,
-        "junction_depth": max(ys) - entry_y,
-        "in_junction_path_within_15m_of_exit_crosswalk": max(0.0, max(ys) - entry_y
-                                                                 - max(0.0, exit_mid[1] - entry_y - 15.0)),
-        "centre_to_exit_crosswalk_centre": math.dist((cx, cy), exit_mid),
-    }
-
-
 def _cmd_info(args: argparse.Namespace) -> int:
     layout = network.load_layout(args.net)
     data = {k: (str(v) if isinstance(v, Path) else v) for k, v in layout.__dict__.items()}
-    data["trigger_geometry_straight"] = trigger_geometry(layout)
+    data["trigger_geometry_straight"] = network.trigger_geometry(layout)
     if args.json:
         print(json.dumps(data, indent=2))
         return 0

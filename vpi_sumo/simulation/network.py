@@ -485,6 +485,36 @@ def _load_layout_cached(net_file: Path, mtime_ns: int) -> TownLayout:
     )
 
 
+def trigger_geometry(layout: TownLayout, radius: float = 15.0) -> dict[str, float]:
+    """Where the trigger (Eq. 2) can fire for a pedestrian on the exit crosswalk of a straight S -> N crossing.
+
+    Distances run along the ego's straight path (the axis from the middle of the entry crosswalk to that of
+    the exit crosswalk), from where the path enters the junction polygon. Lateral offsets are ignored, so
+    the Euclidean bumper distance of a car in a given lane comes within ``radius`` a little later (see
+    docs/network.md for the values measured in SUMO).
+    """
+    (ex, ey), (sx, sy) = layout.crossing_middle["N"], layout.crossing_middle["S"]
+    length = math.hypot(ex - sx, ey - sy)
+    ux, uy = (ex - sx) / length, (ey - sy) / length
+    cx, cy = layout.centre
+
+    def along(p: Point) -> float:
+        return (p[0] - cx) * ux + (p[1] - cy) * uy
+
+    entry = min(along(p) for p in layout.junction_shape)
+    exit_ = max(along(p) for p in layout.junction_shape)
+    exit_crosswalk = along(layout.crossing_middle["N"])
+    entry_crosswalk = along(layout.crossing_middle["S"])
+    return {
+        "junction_depth": exit_ - entry,
+        "entry_crosswalk_from_entry": entry_crosswalk - entry,
+        "exit_crosswalk_from_entry": exit_crosswalk - entry,
+        "crosswalk_half_width": layout.crossing_width / 2.0,
+        "within_radius_from_entry": max(0.0, exit_crosswalk - radius - entry),
+        "in_junction_within_radius": max(0.0, exit_ - max(entry, exit_crosswalk - radius)),
+    }
+
+
 def load_layout(net_file: Path | str) -> TownLayout:
     """Read the layout of a built network (a variant name also works); cached per file and modification time.
 
