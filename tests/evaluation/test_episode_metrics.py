@@ -2,8 +2,8 @@ from __future__ import annotations
 
 import pandas as pd
 import pytest
-
 from evaluation_steps import drive
+
 from vpi_sumo.errors import InputError
 from vpi_sumo.evaluation.metrics import compute_episode_metrics
 from vpi_sumo.evaluation.trajectory import read_trajectory

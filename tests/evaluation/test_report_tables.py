@@ -1,0 +1,145 @@
+from __future__ import annotations
+
+import pandas as pd
+import pytest
+from episode_rows import DATASET3_ROWS, row, write_episodes
+
+from vpi_sumo.errors import InputError
+from vpi_sumo.evaluation.tables import (
+    alpha_family,
+    build_tables,
+    dataset_number,
+    load_episodes,
+    paper_method,
+)
+
+
+@pytest.fixture
+def results(tmp_path):
+    write_episodes(tmp_path, DATASET3_ROWS)
+    return tmp_path
+
+
+def by_method(path, method):
+    df = pd.read_csv(path)
+    return df[df["method"] == method].iloc[0]
+
+
+def test_summary_numbers_by_hand(results) -> None:
+    paths = build_tables(results)
+    fs = by_method(paths["summary_by_method"], "few_shot")
+    assert fs["n"] == 4 and fs["n_excluded"] == 1  # s5 has an error
+    assert fs["accuracy_pct"] == pytest.approx(50.0)
+    assert fs["recall_ny_pct"] == pytest.approx(50.0) and fs["fnr_pct"] == pytest.approx(50.0)
+    assert fs["false_alarm_rate_pct"] == pytest.approx(50.0) and fs["false_alarms"] == 1
+    assert fs["conflicts"] == 2 and fs["collisions"] == 1 and fs["conflict_rate_pct"] == pytest.approx(50.0)
+    assert fs["mean_min_ttc_s"] == pytest.approx(3.75) and fs["median_min_ttc_s"] == pytest.approx(3.25)
+    assert fs["traversal_yielding_s"] == pytest.approx(10.0)
+    assert fs["traversal_non_yielding_s"] == pytest.approx(14.0)
+    assert fs["traversal_s"] == pytest.approx(34.0 / 3, abs=1e-4)
+    assert fs["speed_maintenance_pct"] == pytest.approx(100.0 / 3, abs=1e-3)
+    assert fs["speed_maintenance_yielding_pct"] == pytest.approx(50.0)
+    assert fs["unnecessary_braking"] == 1 and fs["fallbacks"] == 1
+
+    rb = by_method(paths["summary_by_method"], "rule_based")
+    assert rb["n"] == 4 and rb["n_excluded"] == 0
+    assert rb["accuracy_pct"] == 100.0 and rb["fnr_pct"] == 0.0 and rb["false_alarm_rate_pct"] == 0.0
+    assert rb["n_min_ttc"] == 3 and rb["mean_min_ttc_s"] == pytest.approx(6.5 / 3, abs=1e-4)
+    assert rb["median_min_ttc_s"] == pytest.approx(2.5)
+    assert rb["traversal_s"] == pytest.approx(12.25)
+
+
+def test_stratified_tables(results) -> None:
+    paths = build_tables(results)
+    age = pd.read_csv(paths["by_age_group"])
+    child = age[(age["method"] == "few_shot") & (age["age_group"] == "child")].iloc[0]
+    assert child["n"] == 2 and child["accuracy_pct"] == 100.0 and child["conflicts"] == 1
+    amb = pd.read_csv(paths["by_ambiguity"])
+    high = amb[(amb["method"] == "few_shot") & (amb["ambiguity"] == "high")].iloc[0]
+    assert high["n"] == 2 and high["fnr_pct"] == pytest.approx(50.0)
+    ds = pd.read_csv(paths["by_dataset"])
+    assert set(ds["dataset"]) == {"dataset3"} and set(ds["n"]) == {4}
+    excluded = pd.read_csv(paths["excluded"])
+    assert excluded.iloc[0]["method"] == "few_shot" and excluded.iloc[0]["n_excluded"] == 1
+    assert "vanished" in excluded.iloc[0]["example_error"]
+
+
+def test_paper_comparison_dataset3(results) -> None:
+    cmp = pd.read_csv(build_tables(results)["paper_comparison"])
+    fs = cmp[(cmp["method"] == "few_shot") & (cmp["metric"] == "conflicts")].iloc[0]
+    assert fs["paper"] == 33 and fs["paper_n"] == 200 and fs["paper_pct"] == pytest.approx(16.5)
+    assert fs["ours"] == 2 and fs["ours_n"] == 4 and fs["ours_pct"] == pytest.approx(50.0)
+    fa = cmp[(cmp["method"] == "rule_based") & (cmp["metric"] == "false_alarms")].iloc[0]
+    assert fa["paper"] == 8 and fa["paper_n"] == 108 and fa["ours"] == 0 and fa["ours_n"] == 2
+    trav = cmp[(cmp["method"] == "rule_based") & (cmp["metric"] == "traversal_s")].iloc[0]
+    assert trav["paper"] == pytest.approx(13.5) and trav["ours"] == pytest.approx(12.25)
+    assert set(cmp["source"]) == {"Tables 9-10 (Dataset 3)"}  # no Dataset 1 / 2 rows in these results
+
+
+def test_dataset2_variants_and_alpha_sensitivity(tmp_path) -> None:
+    rows = []
+    for i in range(4):
+        ny = i < 2
+        intent = "non_yielding" if ny else "yielding"
+        rows.append(row(f"c{i}", "few_shot", intent, intent, dataset="d2", age_group="child", alpha=1.4,
+                        min_ttc_s=4.0, conflict=0))
+        rows.append(row(f"c{i}", "few_shot_uniform", intent, intent, dataset="d2", age_group="child", alpha=1.0,
+                        min_ttc_s=1.8 if ny else 4.0, conflict=int(ny)))
+        rows.append(row(f"c{i}", "few_shot_alpha1.6", intent, intent, dataset="d2", age_group="child",
+                        alpha=1.6, min_ttc_s=4.5))
+        rows.append(row(f"c{i}", "rule_based", intent, "yielding", dataset="d2", age_group="child", alpha=1.0,
+                        min_ttc_s=1.0 if ny else 3.0, conflict=int(ny)))
+    write_episodes(tmp_path, rows)
+    paths = build_tables(tmp_path)
+    cmp = pd.read_csv(paths["paper_comparison"])
+    d2 = cmp[cmp["source"] == "Tables 5-6 (Dataset 2)"]
+    uni = d2[(d2["method"] == "few_shot_uniform") & (d2["metric"] == "conflicts")].iloc[0]
+    assert uni["paper_method"] == "uniform" and uni["paper"] == 10 and uni["ours"] == 2 and uni["ours_n"] == 4
+    rule = d2[(d2["method"] == "rule_based") & (d2["metric"] == "fnr_pct")].iloc[0]
+    assert rule["paper"] == 25.0 and rule["ours"] == 100.0
+    ada = d2[(d2["method"] == "few_shot") & (d2["metric"] == "mean_min_ttc_s")].iloc[0]
+    assert ada["paper_method"] == "adaptive" and ada["paper"] == 4.3 and ada["ours"] == 4.0
+    assert "few_shot_alpha1.6" not in set(d2["method"])  # α variants go to the sensitivity table
+    sens = pd.read_csv(paths["alpha_sensitivity"])
+    assert list(sens["alpha"]) == [1.0, 1.4, 1.6] and set(sens["family"]) == {"few_shot"}
+    assert list(sens["conflicts"]) == [2, 0, 0]
+    assert list(sens["paper_conflicts"]) == [10, 4, 3]
+
+
+def test_name_helpers() -> None:
+    assert paper_method("few_shot") == "few_shot"
+    assert paper_method("fewshot_alpha1.2") == "few_shot"
+    assert paper_method("few_shot_uniform") == "uniform"
+    assert paper_method("rule") == "rule_based"
+    assert paper_method("bilstm") == "lstm"
+    assert paper_method("mystery") is None
+    assert paper_method("mystery", {"mystery": "few_shot"}) == "few_shot"
+    assert alpha_family("few_shot_alpha1.6") == alpha_family("few_shot_uniform") == "few_shot"
+    assert dataset_number("dataset2") == 2 and dataset_number("d3") == 3 and dataset_number("pie") is None
+
+
+def test_bad_input_is_input_error_and_writes_nothing(tmp_path) -> None:
+    with pytest.raises(InputError, match="not found"):
+        build_tables(tmp_path / "nope")
+    with pytest.raises(InputError, match="episodes.csv not found"):
+        build_tables(tmp_path)
+    pd.DataFrame({"scenario_id": ["a"], "method": ["m"]}).to_csv(tmp_path / "episodes.csv", index=False)
+    with pytest.raises(InputError, match="episodes.csv: missing column"):
+        build_tables(tmp_path)
+    write_episodes(tmp_path, [row("a", "m", "yielding", "maybe")])
+    with pytest.raises(InputError, match="pred_intent has unknown value 'maybe'"):
+        build_tables(tmp_path)
+    write_episodes(tmp_path, [row("a", "m", "yielding", "yielding", min_ttc_s="soon")])
+    with pytest.raises(InputError, match="min_ttc_s has a non-numeric"):
+        build_tables(tmp_path)
+    assert not (tmp_path / "tables").exists()
+
+
+def test_all_errored_results_still_report(tmp_path) -> None:
+    write_episodes(tmp_path, [row("a", "m", "yielding", "", error="boom")])
+    valid, excluded = load_episodes(tmp_path)
+    assert len(valid) == 0 and len(excluded) == 1
+    paths = build_tables(tmp_path)
+    assert pd.read_csv(paths["excluded"]).iloc[0]["n_excluded"] == 1
+    assert all(p.exists() for p in paths.values())
+    assert len(pd.read_csv(paths["summary_by_method"])) == 0
