@@ -1,6 +1,6 @@
 <?xml version="1.0" encoding="UTF-8"?>
 <!-- Optional background traffic on the other arms: fixed departure periods (no random arrivals), so a run is
-     repeatable for a given seed. About 500 vehicles/h in total. Vehicle lanes start at index 1 (0 is the
+     repeatable for a given seed. About 560 vehicles/h in total. Vehicle lanes start at index 1 (0 is the
      sidewalk), hence departLane="best". -->
 <routes>
     <!-- SUMO reads route files in departure order: keep the flows sorted by begin. -->

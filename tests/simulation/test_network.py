@@ -274,9 +274,9 @@ def test_ego_in_junction_within_trigger_radius_of_exit_crosswalk(net_file: Path,
     # ... and inside the junction it comes within the trigger radius: Eq. 2 can fire
     close = [s for s in in_junction if s[2] < TRIGGER_RADIUS]
     assert len(close) >= 10
-    # the lane rule and the polygon rule agree away from the polygon's border
+    # the lane rule and the polygon rule agree (except, possibly, exactly on the polygon's border)
     for by_lane, by_polygon, _, y, _ in samples:
-        if abs(abs(y) - 11.5) > 0.5:
+        if abs(abs(y) - 11.5) > 0.05:
             assert by_lane == by_polygon, y
 
 
