@@ -27,6 +27,7 @@ import sys
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 from vpi_sumo.errors import InputError
 
@@ -280,7 +281,9 @@ class TownLayout:
     (e.g. ``sidewalk_edge["S"]["E"]`` is ``S2C``: on the east side of the south arm); ``sidewalk_lane`` names
     that lane. ``crossing_shape[arm]`` is the crossing's centre line; ``crossing_middle[arm]`` its midpoint
     (the reference point of the trigger geometry). ``crossing_link_index[arm]`` is the crossing's index in
-    the traffic-light state string (signalised networks only, else empty).
+    the traffic-light state string (signalised networks only, else empty). ``crossing_priority[arm]`` says
+    pedestrians entering the crossing have priority over cars (link state ``M``): always at a zebra, and at a
+    traffic light whenever their signal is green.
     """
 
     net_file: Path
@@ -327,7 +330,7 @@ class TownLayout:
         return point_in_polygon(x, y, self.junction_shape)
 
 
-def _pick_junction(net) -> object:
+def _pick_junction(net: Any) -> Any:
     """The junction named ``C`` if there is one, else the non-fringe junction with the most incoming edges."""
     nodes = [node for node in net.getNodes() if node.getType() != "internal"]
     for node in nodes:
@@ -339,7 +342,7 @@ def _pick_junction(net) -> object:
     return max(candidates, key=lambda node: len(node.getIncoming()))
 
 
-def _is_sidewalk(lane) -> bool:
+def _is_sidewalk(lane: Any) -> bool:
     return lane.allows("pedestrian") and not lane.allows("passenger")
 
 
