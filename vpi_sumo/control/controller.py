@@ -60,6 +60,14 @@ class _ModeMachine(Controller):
         self._g = _positive(config, "g", self.where)
         for key in ("spatial_factor", "stop_speed_mps", "stop_wait_s", "temporal_factor"):
             _positive(config, key, self.where)
+        # read once: step() runs every 0.05 s of every episode
+        self._stop_speed = float(config["stop_speed_mps"])
+        self._resume_kw = {
+            "spatial_factor": float(config["spatial_factor"]), "stop_speed": self._stop_speed,
+            "wait_s": float(config["stop_wait_s"]), "temporal_factor": float(config["temporal_factor"]),
+            "away_threshold": float(config["away_speed_mps"]),
+            "spatial_requires_not_approaching": bool(config["spatial_requires_not_approaching"]),
+        }
         self.reset()
 
     def reset(self) -> None:
@@ -86,18 +94,13 @@ class _ModeMachine(Controller):
         self._t_stop = None
 
     def _track_stop(self, inp: ControlInput) -> None:
-        if self._t_stop is None and inp.ego_speed < float(self.config["stop_speed_mps"]):
+        if self._t_stop is None and inp.ego_speed < self._stop_speed:
             self._t_stop = inp.t
 
     def _resume_reason(self, inp: ControlInput, alpha: float) -> str:
-        c = self.config
         return should_resume(
             path_offset=inp.path_offset, ego_speed=inp.ego_speed, t=inp.t, t_stop=self._t_stop,
-            distance=inp.distance, away_speed=inp.away_speed, alpha=alpha,
-            spatial_factor=float(c["spatial_factor"]), stop_speed=float(c["stop_speed_mps"]),
-            wait_s=float(c["stop_wait_s"]), temporal_factor=float(c["temporal_factor"]),
-            away_threshold=float(c["away_speed_mps"]),
-            spatial_requires_not_approaching=bool(c["spatial_requires_not_approaching"]),
+            distance=inp.distance, away_speed=inp.away_speed, alpha=alpha, **self._resume_kw,
         )
 
     def _resume(self, reason: str) -> ControlCommand:
