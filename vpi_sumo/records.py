@@ -45,12 +45,13 @@ KINEMATIC_FIELDS: tuple[str, ...] = (
 )
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(slots=True)
 class StateVector:
     """s_t = (x_veh, y_veh, v_veh_x, v_veh_y, x_ped, y_ped, v_ped_x, v_ped_y, d_t) at time t (paper Sec. 3.1).
 
     The vehicle point is SUMO's vehicle position, the front bumper; pedestrian velocity is the finite
-    difference of positions; ``distance`` is the bumper-to-pedestrian distance d_t.
+    difference of positions; ``distance`` is the bumper-to-pedestrian distance d_t. Treat as immutable (not
+    frozen only because frozen dataclasses cost ~7x more to build, and the loop builds one per step).
     """
 
     t: float
@@ -257,7 +258,7 @@ class Decision:
 # --------------------------------------------------------------------------------------------------------------
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(slots=True)
 class StepRecord:
     """One 20 Hz row of an episode. ``state`` is s_t; ``ttc`` is Eq. 11 (None when undefined)."""
 

@@ -16,8 +16,14 @@ from vpi_sumo.records import Decision
 Mode = Literal["AUTOPILOT", "EMERGENCY"]
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class ControlInput:
+    """Built once per step (treat as immutable; not frozen because frozen dataclasses are slow to build).
+
+    ``path_offset``, ``away_speed`` and ``speed_toward_vehicle`` are evaluated only while ``has_triggered`` is
+    set, on a decision step, or in EMERGENCY (the only times a controller reads them); otherwise they are 0.
+    """
+
     t: float
     dt: float
     ego_speed: float  # m/s
@@ -29,7 +35,7 @@ class ControlInput:
     has_triggered: bool = False
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class ControlCommand:
     mode: Mode
     tier: int = 0  # 0 = no braking, 1..4 = Table 2 tiers (rule-based full braking reports 4)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import bisect
 import math
 from dataclasses import dataclass
 
@@ -32,31 +33,57 @@ class Polyline:
         self._len = np.linalg.norm(seg, axis=1)
         self._cum = np.concatenate([[0.0], np.cumsum(self._len)])
         self.length = float(self._cum[-1])
+        self._segs = [(float(pts[i, 0]), float(pts[i, 1]), float(seg[i, 0]), float(seg[i, 1]), float(self._len[i]),
+                       float(self._cum[i])) for i in range(len(seg))]
+        self._cum_list = [float(c) for c in self._cum]
 
     def project(self, x: float, y: float) -> PathPoint:
-        p = np.array([x, y])
-        rel = p - self.points[:-1]
-        u = np.clip(np.einsum("ij,ij->i", rel, self._seg) / (self._len**2), 0.0, 1.0)
-        foot = self.points[:-1] + self._seg * u[:, None]
-        d2 = np.einsum("ij,ij->i", p - foot, p - foot)
-        i = int(np.argmin(d2))
-        tx, ty = self._seg[i] / self._len[i]
+        # plain Python over the few segments of a lane chain: several times faster than numpy per call
+        best = None
+        for i, (ax, ay, sx, sy, ln, cum) in enumerate(self._segs):
+            u = ((x - ax) * sx + (y - ay) * sy) / (ln * ln)
+            u = 0.0 if u < 0.0 else 1.0 if u > 1.0 else u
+            fx, fy = ax + sx * u, ay + sy * u
+            d2 = (x - fx) ** 2 + (y - fy) ** 2
+            if best is None or d2 < best[0]:
+                best = (d2, i, u, fx, fy)
+        _, i, u, fx, fy = best  # type: ignore[misc]
+        ax, ay, sx, sy, ln, cum = self._segs[i]
+        tx, ty = sx / ln, sy / ln
         nx, ny = -ty, tx
-        dx, dy = p - foot[i]
-        return PathPoint(float(self._cum[i] + u[i] * self._len[i]), float(dx * nx + dy * ny), (tx, ty), (nx, ny))
+        return PathPoint(cum + u * ln, (x - fx) * nx + (y - fy) * ny, (tx, ty), (nx, ny))
+
+    def project_many(self, xs: np.ndarray, ys: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Vectorised `project`: arc lengths and signed offsets of many points."""
+        p = np.stack([np.asarray(xs, float), np.asarray(ys, float)], axis=1)[:, None, :]  # (n, 1, 2)
+        a = self.points[:-1][None, :, :]  # (1, m, 2)
+        seg = self._seg[None, :, :]
+        u = np.clip(((p - a) * seg).sum(-1) / (self._len**2)[None, :], 0.0, 1.0)  # (n, m)
+        foot = a + seg * u[..., None]
+        d2 = ((p - foot) ** 2).sum(-1)
+        i = np.argmin(d2, axis=1)
+        rows = np.arange(len(i))
+        t = self._seg[i] / self._len[i][:, None]
+        normal = np.stack([-t[:, 1], t[:, 0]], axis=1)
+        rel = p[:, 0, :] - foot[rows, i]
+        return self._cum[i] + u[rows, i] * self._len[i], (rel * normal).sum(1)
+
+    def _segment(self, s: float) -> tuple[int, float]:
+        s = 0.0 if s < 0.0 else self.length if s > self.length else s
+        i = bisect.bisect_right(self._cum_list, s) - 1
+        i = min(max(i, 0), len(self._segs) - 1)
+        return i, s
 
     def point_at(self, s: float) -> tuple[float, float]:
-        s = min(max(s, 0.0), self.length)
-        i = min(int(np.searchsorted(self._cum, s, side="right")) - 1, len(self._len) - 1)
-        u = (s - self._cum[i]) / self._len[i]
-        x, y = self.points[i] + self._seg[i] * u
-        return float(x), float(y)
+        i, s = self._segment(s)
+        ax, ay, sx, sy, ln, cum = self._segs[i]
+        u = (s - cum) / ln
+        return ax + sx * u, ay + sy * u
 
     def heading_at(self, s: float) -> float:
-        s = min(max(s, 0.0), self.length)
-        i = min(int(np.searchsorted(self._cum, s, side="right")) - 1, len(self._len) - 1)
-        tx, ty = self._seg[i] / self._len[i]
-        return math.degrees(math.atan2(tx, ty)) % 360.0
+        i, _ = self._segment(s)
+        _, _, sx, sy, _, _ = self._segs[i]
+        return math.degrees(math.atan2(sx, sy)) % 360.0
 
     def as_tuples(self) -> tuple[tuple[float, float], ...]:
         return tuple((float(x), float(y)) for x, y in self.points)

@@ -9,41 +9,57 @@ from __future__ import annotations
 
 import math
 
-from vpi_sumo.records import StateVector, TrajectoryBuffer, heading_to_unit
+from vpi_sumo.records import StateVector, TrajectoryBuffer
 
 
 class StateEstimator:
-    """Builds s_t step by step and keeps every state since t0 (the trajectory buffer)."""
+    """Builds s_t step by step and keeps every state since t0 (the trajectory buffer).
+
+    The per-step path is kept lean (it runs at 20 Hz inside the loop): rows are stored as plain tuples and
+    turned into `StateVector`s only when asked for.
+    """
 
     def __init__(self, dt: float) -> None:
         self.dt = dt
-        self.states: list[StateVector] = []
+        self.rows: list[tuple[float, ...]] = []
         self._prev_ped: tuple[float, float] | None = None
 
     def update(self, t: float, veh_xy: tuple[float, float], veh_speed: float, veh_heading_deg: float,
-               ped_xy: tuple[float, float]) -> StateVector:
-        ux, uy = heading_to_unit(veh_heading_deg)
-        if self._prev_ped is None:
+               ped_xy: tuple[float, float]) -> tuple[float, ...]:
+        """Append s_t and return it as a tuple in `KINEMATIC_FIELDS` order."""
+        rad = math.radians(veh_heading_deg)
+        px, py = ped_xy
+        prev = self._prev_ped
+        if prev is None:
             pvx = pvy = 0.0
         else:
-            pvx = (ped_xy[0] - self._prev_ped[0]) / self.dt
-            pvy = (ped_xy[1] - self._prev_ped[1]) / self.dt
+            pvx = (px - prev[0]) / self.dt
+            pvy = (py - prev[1]) / self.dt
         self._prev_ped = ped_xy
-        d = math.hypot(veh_xy[0] - ped_xy[0], veh_xy[1] - ped_xy[1])
-        s = StateVector(t, veh_xy[0], veh_xy[1], veh_speed * ux, veh_speed * uy, ped_xy[0], ped_xy[1],
-                        pvx, pvy, d)
-        self.states.append(s)
-        return s
+        vx, vy = veh_xy
+        row = (t, vx, vy, veh_speed * math.sin(rad), veh_speed * math.cos(rad), px, py, pvx, pvy,
+               math.hypot(vx - px, vy - py))
+        self.rows.append(row)
+        return row
+
+    @property
+    def states(self) -> list[StateVector]:
+        return [StateVector(*r) for r in self.rows]
+
+    def last(self, n: int) -> list[StateVector]:
+        return [StateVector(*r) for r in self.rows[-n:]]
 
     def buffer(self) -> TrajectoryBuffer:
         """The buffer from t0 up to now, temporally ordered (what the reasoner receives at the trigger)."""
-        return TrajectoryBuffer(self.dt, tuple(self.states))
+        return TrajectoryBuffer(self.dt, tuple(StateVector(*r) for r in self.rows))
 
 
-def speed_toward(state: StateVector) -> float:
+def speed_toward(state: StateVector | tuple[float, ...]) -> float:
     """<v_ped, unit(b - p)>: pedestrian speed toward the vehicle's bumper (m/s)."""
-    dx, dy = state.veh_x - state.ped_x, state.veh_y - state.ped_y
-    n = math.hypot(dx, dy)
-    if n < 1e-9:
+    if isinstance(state, StateVector):
+        state = (state.t, state.veh_x, state.veh_y, state.veh_vx, state.veh_vy, state.ped_x, state.ped_y,
+                 state.ped_vx, state.ped_vy, state.distance)
+    _, bx, by, _, _, px, py, pvx, pvy, d = state
+    if d < 1e-9:
         return 0.0
-    return (state.ped_vx * dx + state.ped_vy * dy) / n
+    return (pvx * (bx - px) + pvy * (by - py)) / d

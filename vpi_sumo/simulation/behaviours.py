@@ -182,11 +182,19 @@ class Wait(Behaviour):
 
 
 class WalkAlong(Behaviour):
-    """Walks along the sidewalk, parallel to the roadway, never stepping off the curb."""
+    """Walks along the sidewalk, parallel to the roadway, toward the corner and round it along the cross
+    street, never stepping off the curb; timed to pass the corner (``p_curb`` on its path) as the ego arrives."""
 
     name = "walk_along"
 
     def _advance(self, seen: EgoSeen) -> None:
+        if self._state == "start":
+            self.phase = "wait"
+            self._stand(seen.dt)
+            time_to_corner = max(0.0, self.marks.p_curb - self.p) / self.v_walk + self.onset_s / 2.0
+            if seen.tta <= time_to_corner + self.gap_s:
+                self._state = "go"
+            return
         self.phase = "along"
         self._move_toward(self.v_walk, seen.dt)
 

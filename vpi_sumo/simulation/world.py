@@ -1,0 +1,375 @@
+"""The thin SUMO layer: one session per process, one episode's actors, reads and writes per step.
+
+Everything that calls libsumo (or traci, which has the same API, for sumo-gui) lives here. libsumo allows one
+simulation per process, so a worker keeps one `SumoSession` and reloads it per episode.
+
+The target pedestrian is a SUMO person puppeted along its scripted walking path with ``person.moveToXY``
+(``keepRoute=2``): on a crossing SUMO's vehicles still see it and SUMO's junction collision check still
+applies. The ego is driven by SUMO (AUTOPILOT) or by commanded speeds (EMERGENCY); by default SUMO's own
+driver ignores pedestrians (``junctionModel.ignoreTypes``) so that only the project's controller brakes for them
+(set ``native_yielding = true`` to keep SUMO's yielding). The speed mode clears bit 2 so commanded
+decelerations are exact (sumo-notes: 1 g measured exactly).
+"""
+
+from __future__ import annotations
+
+import math
+import random
+from dataclasses import dataclass
+from pathlib import Path
+from types import ModuleType
+from typing import Any
+
+from vpi_sumo.errors import EpisodeError, InputError
+from vpi_sumo.perception.path import Polyline, segment_intersection
+from vpi_sumo.records import PedestrianView, VehicleView, heading_to_unit, unit_to_heading
+from vpi_sumo.simulation.behaviours import PathMarks
+from vpi_sumo.simulation.network import REPO_ROOT, TownLayout
+from vpi_sumo.simulation.scenario import Scenario
+from vpi_sumo.simulation.sumocfg import sumo_args
+
+EGO_ID = "ego"
+TARGET_ID = "ped_target"
+OCCLUDER_ID = "parked_occluder"
+ROUTE_FILES = {
+    "ego": REPO_ROOT / "routes" / "ego.rou.xml",
+    "background": REPO_ROOT / "routes" / "background.rou.xml",
+    "bystanders": REPO_ROOT / "routes" / "bystanders.rou.xml",
+}
+# Ego lane index per route (0 is the sidewalk): straight and left in the inner lane, right in the kerb lane.
+EGO_LANE = {"straight": 2, "left": 2, "right": 1}
+# Speed mode with bit 2 cleared: commanded decelerations are exact (not capped at vType decel).
+EGO_SPEED_MODE = 27
+PED_RADIUS_M = 0.25
+# Body proportions: shoulder width as a fraction of height
+SHOULDER_RATIO = 0.25
+WALK_ALONG_LEAD_M = 10.0  # a walk_along pedestrian starts this far up the sidewalk from the corner
+
+
+class SumoSession:
+    """One simulation per process: `start` the first time, `load` afterwards (~5 ms)."""
+
+    def __init__(self, module: ModuleType | None = None) -> None:
+        if module is None:
+            import libsumo as module  # noqa: PLC0415
+        self.sim = module
+        self._started = False
+        # libsumo 1.28 crashes in load() when a person.moveToXY is still pending (not yet stepped)
+        self.pending_move = False
+
+    def open(self, args: list[str]) -> None:
+        if self._started:
+            if self.pending_move:
+                self.sim.simulationStep()
+                self.pending_move = False
+            self.sim.load(args[1:])
+        else:
+            self.sim.start(args)
+            self._started = True
+
+    def close(self) -> None:
+        if self._started:
+            try:
+                self.sim.close()
+            finally:
+                self._started = False
+
+
+@dataclass(frozen=True)
+class EpisodeGeometry:
+    """Where things are for one scenario: the ego's planned path, the pedestrian's walking path and marks."""
+
+    ego_edges: tuple[str, ...]
+    ego_lane: int
+    ego_path: Polyline
+    ego_start_s: float  # arc length of the ego's departure point on ego_path
+    walk_path: Polyline
+    marks: PathMarks
+    conflict_s: float  # arc length along ego_path where the walking path crosses it
+    safe_zones: tuple[tuple[float, float], ...]  # the curb points at both ends of the crossing
+    road_heading: float  # heading "facing the roadway" from the start side
+    along_heading: float  # heading "parallel to the roadway" on the start sidewalk
+    occluder: VehicleView | None
+
+
+def ego_lane_chain(sim: Any, first_lane: str, exit_edge: str) -> list[str]:
+    """Lane ids from `first_lane` through the junction's internal lanes to the lane on `exit_edge`."""
+    picks = [link for link in sim.lane.getLinks(first_lane) if link[0].rsplit("_", 1)[0] == exit_edge]
+    if not picks:
+        raise EpisodeError(f"no connection from {first_lane} toward {exit_edge}")
+    to_lane, via = picks[0][0], picks[0][4]
+    chain = [first_lane]
+    lane = via or to_lane
+    for _ in range(8):
+        chain.append(lane)
+        if not lane.startswith(":"):
+            return chain
+        links = sim.lane.getLinks(lane)
+        lane = links[0][4] or links[0][0] if links else to_lane
+    raise EpisodeError(f"could not follow the junction from {first_lane} to {exit_edge}")
+
+
+_GEOMETRY_CACHE: dict[tuple[Any, ...], EpisodeGeometry] = {}
+
+
+def build_geometry(sim: Any, layout: TownLayout, sc: Scenario, corridor_half_width: float) -> EpisodeGeometry:
+    """The scenario's geometry; cached per process (many episodes and methods share one layout)."""
+    key = (str(layout.net_file), sc.ego_route, sc.ego_start_m, sc.crosswalk, sc.start_side, sc.start_back_m,
+           sc.start_along_m, sc.behaviour == "walk_along", sc.occluder, corridor_half_width)
+    if key not in _GEOMETRY_CACHE:
+        if len(_GEOMETRY_CACHE) > 4096:
+            _GEOMETRY_CACHE.clear()
+        _GEOMETRY_CACHE[key] = _build_geometry(sim, layout, sc, corridor_half_width)
+    return _GEOMETRY_CACHE[key]
+
+
+def _build_geometry(sim: Any, layout: TownLayout, sc: Scenario, corridor_half_width: float) -> EpisodeGeometry:
+    edges = layout.ego_route(sc.ego_route)
+    lane_idx = EGO_LANE[sc.ego_route]
+    chain = ego_lane_chain(sim, f"{edges[0]}_{lane_idx}", edges[1])
+    pts: list[tuple[float, float]] = []
+    for lane in chain:
+        pts.extend(tuple(p) for p in sim.lane.getShape(lane))
+    ego_path = Polyline(pts)
+    approach_len = sim.lane.getLength(chain[0])
+    ego_start_s = approach_len - sc.ego_start_m
+
+    # the target crosswalk and its two ends (curb points)
+    exit_arm = next(a for a, e in layout.exit_edge.items() if e == edges[1])
+    approach_arm = next(a for a, e in layout.approach_edge.items() if e == edges[0])
+    arm = exit_arm if sc.crosswalk == "exit" else approach_arm
+    a, b = (tuple(p) for p in (layout.crossing_shape[arm][0], layout.crossing_shape[arm][-1]))
+    crossing = Polyline([a, b])
+    hit = segment_intersection(ego_path, crossing)
+    if hit is None:
+        raise InputError(f"scenario {sc.id}: crosswalk '{sc.crosswalk}' does not cross the ego's path")
+    conflict_s, _ = hit
+    tangent = ego_path.project(*ego_path.point_at(conflict_s)).tangent
+    cx, cy = ego_path.point_at(conflict_s)
+
+    def side_of(p: tuple[float, float]) -> str:
+        cross = tangent[0] * (p[1] - cy) - tangent[1] * (p[0] - cx)
+        return "left" if cross > 0 else "right"
+
+    near, far = (a, b) if side_of(a) == sc.start_side else (b, a)
+    ux, uy = far[0] - near[0], far[1] - near[1]
+    n = math.hypot(ux, uy)
+    ux, uy = ux / n, uy / n  # across the road, from the start curb
+    # along the sidewalk, away from the junction centre
+    jx, jy = layout.centre
+    wx, wy = -uy, ux
+    if (near[0] + wx - jx) ** 2 + (near[1] + wy - jy) ** 2 < (near[0] - jx) ** 2 + (near[1] - jy) ** 2:
+        wx, wy = -wx, -wy
+    back = sc.start_back_m
+    start = (near[0] - ux * back + wx * sc.start_along_m, near[1] - uy * back + wy * sc.start_along_m)
+    if sc.behaviour == "walk_along":
+        # down the sidewalk toward the corner, then along the cross street's sidewalk (away from the road)
+        corner = (near[0] - ux * back, near[1] - uy * back)
+        walk = Polyline([(corner[0] + wx * WALK_ALONG_LEAD_M, corner[1] + wy * WALK_ALONG_LEAD_M), corner,
+                         (corner[0] - ux * 30.0, corner[1] - uy * 30.0)])
+        marks = PathMarks(p_curb=WALK_ALONG_LEAD_M, p_enter=math.inf, p_exit=math.inf, p_end=walk.length)
+    else:
+        waypoints = [start]
+        if sc.start_along_m > 0.3:
+            waypoints.append((near[0] - ux * 0.3, near[1] - uy * 0.3))
+        waypoints += [near, far, (far[0] + ux * 2.5, far[1] + uy * 2.5)]
+        walk = Polyline(waypoints)
+        p_curb = walk.project(*near).s
+        p_enter, p_exit = _corridor_span(walk, ego_path, corridor_half_width, conflict_s)
+        marks = PathMarks(p_curb=p_curb, p_enter=p_enter, p_exit=p_exit, p_end=walk.length)
+    occluder = None
+    if sc.occluder:
+        # a van parked at the kerb of the exit arm, beside the pedestrian's waiting spot (start_along_m)
+        lane_w = layout.lane_width
+        kx, ky = near[0] - ux * lane_w / 2.0, near[1] - uy * lane_w / 2.0  # kerb-lane centre at the crossing
+        length = 5.4
+        mid = sc.start_along_m
+        fx, fy = kx + wx * (mid + length / 2.0), ky + wy * (mid + length / 2.0)
+        occluder = VehicleView(OCCLUDER_ID, "parked", fx, fy, unit_to_heading(wx, wy), length=length, width=2.0,
+                               height=2.3, color=(60, 60, 150))
+    return EpisodeGeometry(
+        ego_edges=tuple(edges), ego_lane=lane_idx, ego_path=ego_path, ego_start_s=ego_start_s, walk_path=walk,
+        marks=marks, conflict_s=conflict_s, safe_zones=(near, far), road_heading=unit_to_heading(ux, uy),
+        along_heading=unit_to_heading(-wx, -wy), occluder=occluder,
+    )
+
+
+def _corridor_span(walk: Polyline, ego_path: Polyline, half_width: float, conflict_s: float) -> tuple[float, float]:
+    """Progress along the walking path where it is within `half_width` of the ego's path (near the conflict)."""
+    inside = []
+    steps = int(walk.length / 0.02) + 1
+    for i in range(steps):
+        p = min(i * 0.02, walk.length)
+        pp = ego_path.project(*walk.point_at(p))
+        if abs(pp.offset) <= half_width and abs(pp.s - conflict_s) < 10.0:
+            inside.append(p)
+    if not inside:
+        return math.inf, math.inf
+    return inside[0], inside[-1]
+
+
+class EpisodeWorld:
+    """One episode's actors in the running SUMO session, and the per-step reads and writes."""
+
+    def __init__(self, session: SumoSession, layout: TownLayout, scenario: Scenario, *, net_file: Path,
+                 step_length: float, sumo_seed: int, corridor_half_width: float, native_yielding: bool,
+                 extra_options: dict[str, str] | None = None) -> None:
+        self.session = session
+        self.sim = session.sim
+        self.layout = layout
+        self.sc = scenario
+        self.dt = step_length
+        routes = [ROUTE_FILES["ego"]]
+        if scenario.background_traffic:
+            routes.append(ROUTE_FILES["background"])
+        args = sumo_args(net_file, routes, step_length=step_length, seed=sumo_seed, no_warnings=True,
+                         extra={"collision.action": "warn", "intermodal-collision.action": "warn",
+                                "time-to-teleport": "-1", **(extra_options or {})})
+        session.open(args)
+        sim = self.sim
+        self.geometry = build_geometry(sim, layout, scenario, corridor_half_width)
+        g = self.geometry
+        # ego
+        v0 = scenario.ego_speed_mps
+        sim.route.add("ego_route", list(g.ego_edges))
+        sim.vehicle.add(EGO_ID, "ego_route", typeID="ego", depart="now", departLane=str(g.ego_lane),
+                        departPos=str(max(0.0, g.ego_start_s)), departSpeed=str(v0))
+        sim.vehicle.setMaxSpeed(EGO_ID, v0)
+        sim.vehicle.setSpeedMode(EGO_ID, EGO_SPEED_MODE)
+        sim.vehicle.setLaneChangeMode(EGO_ID, 0)
+        if not native_yielding:
+            sim.vehicle.setParameter(EGO_ID, "junctionModel.ignoreTypes", "pedestrian")
+        # give the ego's approach a long green (signalised variant)
+        if layout.tls_id is not None:
+            sim.trafficlight.setPhase(layout.tls_id, 0)
+            sim.trafficlight.setPhaseDuration(layout.tls_id, 120.0)
+        # target pedestrian, puppeted along the walking path
+        x0, y0 = g.walk_path.point_at(0.0)
+        edge = layout.sidewalk_edge_near(x0, y0) if hasattr(layout, "sidewalk_edge_near") else None
+        edge = edge or self._nearest_sidewalk_edge(x0, y0)
+        sim.person.add(TARGET_ID, edge, 1.0, depart=-3, typeID="DEFAULT_PEDTYPE")
+        # a near-zero own speed: between puppet commands SUMO must not walk the person on by itself
+        sim.person.appendWalkingStage(TARGET_ID, [edge], 2.0, speed=0.001)
+        self._bystanders: list[str] = []
+        if scenario.bystanders:
+            self._add_bystanders(scenario.bystanders, scenario.seed)
+        self.step()  # inserts the ego and the pedestrian
+        self.move_target(x0, y0, g.road_heading)
+        if EGO_ID not in sim.vehicle.getIDList():
+            raise EpisodeError("the ego vehicle could not be inserted")
+        self._collided = False
+
+    # -- setup helpers ----------------------------------------------------------------------------------------
+    def _nearest_sidewalk_edge(self, x: float, y: float) -> str:
+        best, best_d = None, math.inf
+        for arm_sides in self.layout.sidewalk_lane.values():
+            for lane in arm_sides.values():
+                shape = self.sim.lane.getShape(lane)
+                d = abs(Polyline(list(shape)).project(x, y).offset)
+                if d < best_d:
+                    best, best_d = lane, d
+        return best.rsplit("_", 1)[0]
+
+    def _add_bystanders(self, count: int, seed: int) -> None:
+        rng = random.Random(f"bystanders:{seed}")
+        lanes = [lane for sides in self.layout.sidewalk_lane.values() for lane in sides.values()]
+        for i in range(count):
+            pid = f"bystander_{i}"
+            lane = rng.choice(lanes)
+            edge = lane.rsplit("_", 1)[0]
+            length = self.sim.lane.getLength(lane)
+            pos = rng.uniform(5.0, max(6.0, length - 5.0))
+            self.sim.person.add(pid, edge, pos, depart=-3, typeID="DEFAULT_PEDTYPE")
+            self.sim.person.appendWalkingStage(pid, [edge], rng.uniform(0, length), speed=rng.uniform(1.0, 1.5))
+            self._bystanders.append(pid)
+
+    # -- per step -------------------------------------------------------------------------------------------
+    def step(self) -> None:
+        self.sim.simulationStep()
+        self.session.pending_move = False
+        if self.sim.simulation.getCollidingVehiclesNumber() or self.sim.simulation.getCollisions():
+            for c in self.sim.simulation.getCollisions():
+                if EGO_ID in (c.collider, c.victim):
+                    self._collided = True
+
+    @property
+    def sumo_collision(self) -> bool:
+        return self._collided
+
+    def time(self) -> float:
+        return self.sim.simulation.getTime()
+
+    def ego_alive(self) -> bool:
+        try:
+            self.sim.vehicle.getSpeed(EGO_ID)
+            return True
+        except self.sim.TraCIException:
+            return False
+
+    def ego_read(self) -> tuple[float, float, float, float, str, float]:
+        """x, y (front bumper), speed, heading (deg), lane id, odometer (m since departure).
+        Raises the module's TraCIException once the ego has left the network."""
+        v = self.sim.vehicle
+        x, y = v.getPosition(EGO_ID)
+        return x, y, v.getSpeed(EGO_ID), v.getAngle(EGO_ID), v.getLaneID(EGO_ID), v.getDistance(EGO_ID)
+
+    def target_xy(self) -> tuple[float, float]:
+        return self.sim.person.getPosition(TARGET_ID)
+
+    def move_target(self, x: float, y: float, heading: float) -> None:
+        self.sim.person.moveToXY(TARGET_ID, "", x, y, heading, 2)
+        self.session.pending_move = True
+
+    def command_ego(self, speed: float | None) -> None:
+        """Set the ego's speed for the next step, or hand it back to SUMO (None)."""
+        self.sim.vehicle.setSpeed(EGO_ID, -1.0 if speed is None else max(0.0, speed))
+
+    # -- renderer view --------------------------------------------------------------------------------------
+    def vehicles_view(self) -> tuple[VehicleView, tuple[VehicleView, ...]]:
+        v = self.sim.vehicle
+        views = []
+        ego = None
+        for vid in v.getIDList():
+            x, y = v.getPosition(vid)
+            view = VehicleView(vid, "ego" if vid == EGO_ID else "vehicle", x, y, v.getAngle(vid),
+                               length=v.getLength(vid), width=v.getWidth(vid), height=v.getHeight(vid),
+                               speed=v.getSpeed(vid), color=(200, 110, 0) if vid == EGO_ID else (150, 150, 150))
+            if vid == EGO_ID:
+                ego = view
+            else:
+                views.append(view)
+        if self.geometry.occluder is not None:
+            views.append(self.geometry.occluder)
+        if ego is None:
+            raise EpisodeError("the ego vehicle has left the simulation")
+        return ego, tuple(views)
+
+    def bystander_views(self, t: float) -> list[PedestrianView]:
+        from vpi_sumo.records import VisualCues  # noqa: PLC0415
+
+        out = []
+        p = self.sim.person
+        for pid in self._bystanders:
+            try:
+                x, y = p.getPosition(pid)
+                angle = p.getAngle(pid)
+                speed = p.getSpeed(pid)
+            except self.sim.TraCIException:
+                continue
+            rng = random.Random(f"{pid}:{self.sc.seed}")
+            age = rng.choice(("child", "adult", "adult", "adult", "senior"))
+            h = {"child": 1.25, "adult": 1.75, "senior": 1.65}[age] + rng.uniform(-0.08, 0.08)
+            cues = VisualCues(angle, angle, "walking" if speed > 0.2 else "standing", "none", rng.random() < 0.2)
+            out.append(PedestrianView(pid, x, y, h, h * SHOULDER_RATIO, age, cues, walk_phase=t * 4.0,
+                                      is_target=False))
+        return out
+
+
+def ego_footprint_hits(ex: float, ey: float, heading: float, length: float, width: float, px: float, py: float,
+                       radius: float = PED_RADIUS_M) -> bool:
+    """Geometric collision test: the pedestrian's disc against the ego's box (front bumper at (ex, ey))."""
+    ux, uy = heading_to_unit(heading)
+    dx, dy = px - ex, py - ey
+    lon = dx * ux + dy * uy  # + ahead of the bumper
+    lat = -dx * uy + dy * ux
+    return -length - radius <= lon <= radius and abs(lat) <= width / 2.0 + radius
