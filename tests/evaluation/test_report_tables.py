@@ -143,3 +143,10 @@ def test_all_errored_results_still_report(tmp_path) -> None:
     assert pd.read_csv(paths["excluded"]).iloc[0]["n_excluded"] == 1
     assert all(p.exists() for p in paths.values())
     assert len(pd.read_csv(paths["summary_by_method"])) == 0
+
+
+def test_spelled_out_booleans_are_accepted(tmp_path) -> None:
+    write_episodes(tmp_path, [row("a", "m", "yielding", "yielding", conflict="True", collision="false"),
+                              row("b", "m", "yielding", "yielding", conflict="0", collision="FALSE")])
+    valid, _ = load_episodes(tmp_path)
+    assert list(valid["conflict"]) == [1, 0] and list(valid["collision"]) == [0, 0]

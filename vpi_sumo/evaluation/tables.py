@@ -75,7 +75,13 @@ def load_episodes(results_dir: Path | str) -> tuple[pd.DataFrame, pd.DataFrame]:
     excluded, df = df[errored].copy(), df[~errored].copy()
     for col in BOOL_COLUMNS + FLOAT_COLUMNS:
         if col in df.columns:
-            values = pd.to_numeric(df[col], errors="coerce")
+            column = df[col]
+            if pd.api.types.is_bool_dtype(column):
+                column = column.astype(int)
+            elif col in BOOL_COLUMNS and not pd.api.types.is_numeric_dtype(column):
+                # tolerate writers that spell booleans out
+                column = column.map(lambda v: {"true": 1, "false": 0}.get(str(v).strip().lower(), v))
+            values = pd.to_numeric(column, errors="coerce")
             bad = df[col].notna() & values.isna()
             if bad.any():
                 raise InputError(f"{path}: column {col} has a non-numeric value {df[col][bad].iloc[0]!r}")
