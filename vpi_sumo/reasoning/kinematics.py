@@ -16,12 +16,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass
+from operator import attrgetter
 from typing import Any
 
 import numpy as np
 
 from vpi_sumo.errors import InputError
-from vpi_sumo.records import KINEMATIC_FIELDS
+from vpi_sumo.records import KINEMATIC_FIELDS, TrajectoryBuffer
 
 #: below this mean ego speed (m/s) the ego's heading is not estimated from its displacement
 MIN_EGO_SPEED_FOR_HEADING = 0.5
@@ -67,12 +68,20 @@ class KinematicEvidence:
         return out
 
 
-def frames_array(data: dict[str, Any], where: str = "kinematic_data") -> tuple[float, np.ndarray]:
-    """(dt, array rows x 10 in KINEMATIC_FIELDS order) from the kinematic JSON; InputError if malformed."""
+_STATE_FIELDS = attrgetter(*KINEMATIC_FIELDS)
+
+
+def frames_array(data: dict[str, Any] | TrajectoryBuffer,
+                 where: str = "kinematic_data") -> tuple[float, np.ndarray]:
+    """(dt, array rows x 10 in KINEMATIC_FIELDS order) from the kinematic JSON or straight from a buffer
+    (the closed loop's fast path: no JSON round trip); InputError if malformed."""
     try:
-        dt = float(data["dt"])
-        frames = data["frames"]
-        arr = np.array([[float(row[k]) for k in KINEMATIC_FIELDS] for row in frames], dtype=float)
+        if isinstance(data, TrajectoryBuffer):
+            dt = float(data.dt)
+            arr = np.array([_STATE_FIELDS(s) for s in data.states], dtype=float)
+        else:
+            dt = float(data["dt"])
+            arr = np.array([[float(row[k]) for k in KINEMATIC_FIELDS] for row in data["frames"]], dtype=float)
     except (KeyError, TypeError, ValueError) as exc:
         raise InputError(f"{where}: not the kinematic JSON format ({exc})") from None
     if dt <= 0 or not math.isfinite(dt):
@@ -110,7 +119,7 @@ def ego_heading(veh: np.ndarray, t: np.ndarray) -> np.ndarray | None:
     return disp / norm
 
 
-def kinematic_evidence(data: dict[str, Any], *, window_s: float = 1.0) -> KinematicEvidence:
+def kinematic_evidence(data: dict[str, Any] | TrajectoryBuffer, *, window_s: float = 1.0) -> KinematicEvidence:
     """Compute the evidence at the last frame of a kinematic JSON log (paper Sec. 3.2 {kinematic_data})."""
     dt, arr = frames_array(data)
     t = arr[:, 0]

@@ -34,7 +34,7 @@ from vpi_sumo.reasoning.kinematics import kinematic_evidence
 from vpi_sumo.reasoning.parser import parse_answer
 from vpi_sumo.reasoning.prompt import build_messages, load_template, prompt_digest
 from vpi_sumo.reasoning.visual import parse_description_text
-from vpi_sumo.records import AgeGroup, Decision
+from vpi_sumo.records import AgeGroup, Decision, TrajectoryBuffer
 
 BACKENDS = ("builtin", "openai")
 
@@ -117,12 +117,13 @@ class MethodReasoner(Reasoner):
         visual_text = None
         if self.use_visual:
             visual_text = desc.text if desc is not None else ""
-        kin = inp.trajectory.to_json() if self.use_kinematic else None
         if self.use_kinematic and not inp.trajectory.states:
             return self._finish(Decision.conservative("empty trajectory buffer"), extras, vision_age, None, t0)
+        buffer = inp.trajectory if self.use_kinematic else None
         if self.backend == "builtin":
-            decision, reasoner_age = self._decide_builtin(visual_text, kin, extras)
+            decision, reasoner_age = self._decide_builtin(visual_text, buffer, extras)
         else:
+            kin = buffer.to_json() if buffer is not None else None
             decision, reasoner_age = self._decide_openai(visual_text, kin, extras)
         return self._finish(decision, extras, vision_age, reasoner_age, t0)
 
@@ -137,7 +138,7 @@ class MethodReasoner(Reasoner):
             decision.latency_s = time.perf_counter() - t0
         return decision
 
-    def _decide_builtin(self, visual_text: str | None, kin: dict[str, Any] | None,
+    def _decide_builtin(self, visual_text: str | None, kin: TrajectoryBuffer | None,
                         extras: dict[str, Any]) -> tuple[Decision, AgeGroup | None]:
         vis = parse_description_text(visual_text) if visual_text is not None else None
         try:

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import re
 from dataclasses import asdict, dataclass
+from functools import lru_cache
 from typing import Any
 
 from vpi_sumo.records import AgeGroup
@@ -72,8 +73,10 @@ _AGE = [(r"child|kid|boy|girl|minor|young", "child"), (r"senior|elder|older|old|
         (r"adult", "adult")]
 
 
+@lru_cache(maxsize=256)
 def parse_description_text(text: str | None) -> VisualEvidence:
-    """Read the target pedestrian's cues from a description text; unknown cues stay None."""
+    """Read the target pedestrian's cues from a description text; unknown cues stay None (cached: the
+    result is immutable and the same text recurs across methods)."""
     if not text or not text.strip():
         return VisualEvidence()
     count = None
