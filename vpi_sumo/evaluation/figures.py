@@ -172,8 +172,10 @@ def _run_curve(path: Path, scope: str, ttc_cap_s: float) -> tuple[np.ndarray, np
     series = episode_ttc(steps, scope)
     t = np.array([s.t - t0 for s in steps])
     y = np.array([np.nan if v is None else min(v, ttc_cap_s) for v in series])
-    exit_t = next((s.t - t0 for s in steps[trig:] if s.state.distance >= TRIGGER_RADIUS_M or not s.in_junction),
-                  steps[-1].t - t0)
+    # the ego leaves the zone at junction egress, or once the gap is opening again beyond the radius
+    exit_t = next((b.t - t0 for a, b in zip(steps[trig:-1], steps[trig + 1:], strict=True)
+                   if not b.in_junction or (b.state.distance >= TRIGGER_RADIUS_M
+                                            and b.state.distance > a.state.distance)), steps[-1].t - t0)
     return t, y, exit_t
 
 
@@ -201,7 +203,10 @@ def figure6(df: pd.DataFrame, results_dir: Path, out: Path, scope: str = "corrid
     colors = method_colors(df["method"].unique())
     fig, axes = plt.subplots(1, len(methods), figsize=(5.2 * len(methods) + 0.6, 4.6), sharey=True,
                              squeeze=False, layout="constrained")
-    lo, hi = window_s
+    # the window shrinks to the data, within window_s
+    lo = max(window_s[0], min(float(c[0][0]) for m in methods for c in curves[m]))
+    hi = min(window_s[1], max(float(c[0][-1]) for m in methods for c in curves[m]))
+    hi = max(hi, lo + 1.0)
     dt = min(float(np.median(np.diff(c[0]))) for m in methods for c in curves[m] if len(c[0]) > 1) \
         if any(len(c[0]) > 1 for m in methods for c in curves[m]) else 0.05
     grid = np.arange(lo, hi + dt / 2, dt)
@@ -228,7 +233,7 @@ def figure6(df: pd.DataFrame, results_dir: Path, out: Path, scope: str = "corrid
         ax.set_xlim(lo, hi)
         ax.set_ylim(0.0, ttc_cap_s)
         ax.set_xlabel("time since trigger (s)")
-        ax.set_title(f"{method_label(m)}  ({len(runs)} runs)")
+        ax.set_title(f"{method_label(m)}  ({len(runs)} run{'s' if len(runs) != 1 else ''})")
     axes[0][0].set_ylabel(f"TTC (s), capped at {ttc_cap_s:g} s")
     handles, labels = axes[0][0].get_legend_handles_labels()
     fig.legend(handles, labels, loc="outside lower center", ncol=4, fontsize=8.5)
