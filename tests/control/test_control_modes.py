@@ -198,3 +198,15 @@ def test_rule_brake_resume_uses_alpha_one_and_config_decel() -> None:
 
 def test_tiered_is_registered_class() -> None:
     assert isinstance(make(CONTROLLERS, "controller", "tiered"), TieredController)
+
+
+def test_predicted_intent_for_episodes_csv() -> None:
+    from vpi_sumo.control.controller import predicted_intent
+
+    c = rule()
+    assert predicted_intent(c, None) is None
+    assert predicted_intent(c, NY_ADULT) == "yielding"  # the rule never fired: the reasoner's answer is moot
+    c.step(inp(0.0, 8.0, 9.0, toward=1.0))
+    assert predicted_intent(c, Y_ADULT) == "non_yielding"
+    assert predicted_intent(tiered(), Y_ADULT) == "yielding"
+    assert predicted_intent(tiered(), NY_CHILD) == "non_yielding"

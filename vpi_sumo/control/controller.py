@@ -233,3 +233,17 @@ class RuleBasedBrakeController(_ModeMachine):
         if reason:
             return self._resume(reason)
         return self._brake(inp, 4, float(c["full_brake_g"]) * self._g)
+
+
+def predicted_intent(controller: Controller, decision: Decision | None) -> str | None:
+    """The method's episode prediction for episodes.csv.
+
+    For the rule-based baseline (a controller with a ``fired`` flag) it is non-yielding if the rule fired
+    at any step after the trigger, else yielding (None if nothing triggered, i.e. no ``decision``). For every
+    other method it is the intent of ``decision``, the reasoner's first answer of the episode.
+    """
+    if decision is None:
+        return None
+    if isinstance(controller, RuleBasedBrakeController):
+        return "non_yielding" if controller.fired else "yielding"
+    return decision.intent
