@@ -1,0 +1,365 @@
+"""The offline built-in describer: reads only the pixels and the known camera model, never simulator state.
+
+Pipeline for one frame (paper Sec. 3.2 asks the vision model for count, location, orientation, gaze, posture,
+proximity, distractions and a Demographic line; this is a hand-built stand-in that a person can audit):
+
+1. Segmentation: clothing is the only strongly saturated colour in the synthetic world (``render.palette``),
+   so HSV saturation and value thresholds give the figure mask; connected components give the figures.
+2. Parts by hue inside each figure: shirt, trousers, shoes, backpack (the back of the body), phone screen;
+   head = the largest skin/hair blob above the torso.
+3. Metric geometry from the pinhole model: the lowest shoe row is the ground contact, so the distance is
+   ``z = f h / (v_c - c_y)`` and the height ``H = h (v_c - v_top) / (v_c - c_y)`` (h = camera height). When the
+   feet are hidden (a parked car in front), the head's size gives a coarse distance instead.
+4. Age group: grey hair -> Senior; otherwise height below 1.47 m -> Child, else Adult.
+5. Cues: skin cap of the head (its share and offset give the gaze), backpack share and offset (body
+   orientation), stride width (walking), a sleeve above the head (raised hand), a lit screen (phone), ground
+   colours sampled around the feet through the camera model (crosswalk / curb / sidewalk / roadway).
+Distance and occlusion degrade all of this honestly: fewer pixels, no ground contact, no special cases.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import cv2
+import numpy as np
+
+from vpi_sumo.records import AgeGroup, Description, PedestrianObservation
+from vpi_sumo.render import palette
+from vpi_sumo.render.camera import HFOV_DEG, IMAGE_HEIGHT, IMAGE_WIDTH, MOUNT_HEIGHT_M, focal_length_px
+from vpi_sumo.vision.base import VisionDescriber
+from vpi_sumo.vision.images import check_image
+from vpi_sumo.vision.text import format_description, location_phrase
+
+HEAD_DIAMETER_M = 0.23  # nearly age-invariant (child ~0.21, adult ~0.24): the fallback ruler when feet are hidden
+
+
+def _match(pix: np.ndarray, colour: palette.Colour, tol: int = 14) -> np.ndarray:
+    return (np.abs(pix.astype(np.int16) - np.array(colour, np.int16)) <= tol).all(axis=-1)
+
+
+@dataclass
+class _Figure:
+    x0: int
+    y0: int
+    x1: int  # exclusive
+    y1: int
+
+
+class BuiltinDescriber(VisionDescriber):
+    """Pixels-only describer of the synthetic front camera (see the module docstring)."""
+
+    name = "builtin"
+
+    @classmethod
+    def default_config(cls) -> dict[str, Any]:
+        return {
+            "image_width": IMAGE_WIDTH,
+            "image_height": IMAGE_HEIGHT,
+            "hfov_deg": HFOV_DEG,
+            "camera_height_m": MOUNT_HEIGHT_M,
+            "min_pixels": 10,  # smallest clothing blob that counts as a figure
+            "child_max_height_m": 1.47,  # between the child (<= 1.4) and the shortest adult / stooped senior
+            "grey_hair_share": 0.3,
+            "curb_m": 0.8,
+            "crosswalk_near_m": 2.5,
+            "walk_stride_ratio": 0.12,
+        }
+
+    def __init__(self, config: dict[str, Any]) -> None:
+        super().__init__(config)
+        c = config
+        self.size = (int(c["image_width"]), int(c["image_height"]))
+        self.f = focal_length_px(self.size[0], float(c["hfov_deg"]))
+        self.cx = self.size[0] / 2.0
+        self.cy = self.size[1] / 2.0
+        self.h = float(c["camera_height_m"])
+
+    # ---- public ---------------------------------------------------------------------------------------------
+    def describe(self, image: np.ndarray) -> Description:
+        t0 = time.perf_counter()
+        img = check_image(image, "image", self.size)
+        obs = self.observe(img)
+        text = format_description(obs)
+        conf = obs[0].confidence if obs else 0.5
+        return Description(text=text, pedestrians=obs, demographic=obs[0].demographic if obs else None,
+                           confidence=conf, source=self.name, latency_s=time.perf_counter() - t0)
+
+    def observe(self, img: np.ndarray) -> list[PedestrianObservation]:
+        hsv = cv2.cvtColor(img, cv2.COLOR_BGR2HSV)
+        sat_ok = cv2.inRange(hsv, (0, palette.CLOTHING_MIN_SAT, palette.CLOTHING_MIN_VAL), (180, 255, 255))
+        joined = cv2.dilate(sat_ok, np.ones((5, 5), np.uint8))
+        n, _, stats, _ = cv2.connectedComponentsWithStats(joined, connectivity=8)
+        out = []
+        for i in range(1, n):
+            x, y, w, h, _ = stats[i]
+            area = int(cv2.countNonZero(sat_ok[y:y + h, x:x + w]))
+            if area < int(self.config["min_pixels"]) or h < 5:
+                continue
+            o = self._figure(img, hsv, sat_ok, _Figure(int(x), int(y), int(x + w), int(y + h)))
+            if o is not None:
+                out.append(o)
+        out.sort(key=lambda o: o.distance_m if o.distance_m is not None else 1e9)
+        return out
+
+    # ---- one figure -----------------------------------------------------------------------------------------
+    def _figure(self, img: np.ndarray, hsv: np.ndarray, sat_ok: np.ndarray, fig: _Figure
+                ) -> PedestrianObservation | None:
+        H, W = sat_ok.shape
+        fh = fig.y1 - fig.y0
+        fw = fig.x1 - fig.x0
+        # search window: the head sits above the clothing, up to ~1/3 of the figure height
+        ax0 = max(0, fig.x0 - fw // 2 - 2)
+        ax1 = min(W, fig.x1 + fw // 2 + 2)
+        ay0 = max(0, fig.y0 - fh // 2 - 2)
+        ay1 = min(H, fig.y1 + 2)
+        patch = img[ay0:ay1, ax0:ax1]
+        hp = hsv[ay0:ay1, ax0:ax1]
+        clothing = sat_ok[ay0:ay1, ax0:ax1] > 0
+        hue = hp[:, :, 0].astype(np.int16)
+        val = hp[:, :, 2].astype(np.int16)
+        shoes = clothing & ((hue <= 8) | (hue >= 172))
+        pants = clothing & (hue >= 100) & (hue <= 125)
+        pack = clothing & (hue >= 9) & (hue <= 24)
+        phone = clothing & (hue >= 80) & (hue <= 99) & (val >= 200)
+        shirt = clothing & ~shoes & ~pants & ~pack & ~phone
+        if not (shirt.any() or pants.any()):
+            return None
+        ys, xs = np.nonzero(clothing)
+        cy0, cy1 = int(ys.min()), int(ys.max())
+
+        # head: the largest skin/hair blob whose centre is in the upper part
+        skin = _match(patch, palette.SKIN)
+        hair_d = _match(patch, palette.HAIR_DARK)
+        hair_g = _match(patch, palette.HAIR_GREY, 10)
+        eyes = _match(patch, palette.EYES, 10)
+        headish = (skin | hair_d | hair_g | eyes).astype(np.uint8)
+        head = None
+        nh, lab, hst, _ = cv2.connectedComponentsWithStats(headish, connectivity=8)
+        shirt_rows = np.nonzero(shirt.any(axis=1))[0]
+        torso_top = int(shirt_rows.min()) if len(shirt_rows) else cy0
+        best = 0
+        for j in range(1, nh):
+            x, y, w, h, a = hst[j]
+            centre_y = y + h / 2.0
+            if centre_y > torso_top + 0.25 * (cy1 - torso_top) + 1 or a <= best:
+                continue
+            best = int(a)
+            head = j
+        head_mask = (lab == head) if head is not None else None
+
+        # ground contact: the lowest shoe pixels; no visible shoes means the feet are hidden
+        leg = shoes | pants
+        legs_rows = np.nonzero(leg.any(axis=1))[0]
+        shoe_rows = np.nonzero(shoes.any(axis=1))[0]
+        bottom = int(legs_rows.max()) if len(legs_rows) else cy1
+        feet_visible = len(shoe_rows) > 0 and int(shoe_rows.max()) >= bottom - 1
+        v_c = ay0 + bottom + 0.5  # centre of the lowest covered row (OpenCV fills by pixel centre)
+        below = ay0 + bottom + 1
+        touches_edge = below >= H - 1
+        occluded = (not feet_visible) or touches_edge
+        if head_mask is not None:
+            hy, hx = np.nonzero(head_mask)
+            v_top = ay0 + float(hy.min())
+            head_d = float(hy.max() - hy.min() + 1)
+            head_cx = float(hx.mean())
+            head_cy = float(hy.mean())
+            head_r = max(0.5 * float(max(hx.max() - hx.min() + 1, head_d)), 0.5)
+        else:
+            v_top = ay0 + float(torso_top)
+            head_d = 0.0
+            head_cx = head_cy = head_r = 0.0
+
+        if not occluded and v_c - self.cy > 0.5:
+            z = self.f * self.h / (v_c - self.cy)
+            height = self.h * (v_c - v_top) / (v_c - self.cy)
+            if len(shoe_rows):
+                sy, sx = np.nonzero(shoes)
+                u_c = ax0 + float(sx[sy >= bottom - 2].mean()) + 0.5
+            else:
+                u_c = ax0 + float(xs.mean()) + 0.5
+        elif head_d >= 2.0:
+            # partly hidden from below: the head's larger extent is the least cut-off ruler
+            z = self.f * HEAD_DIAMETER_M / max(head_d, 2.0 * head_r)
+            height = self.h + (self.cy - v_top) * z / self.f
+            u_c = ax0 + head_cx + 0.5
+        else:
+            return None  # neither feet nor a usable head: too little to say anything metric
+        lateral = (u_c - self.cx) * z / self.f
+
+        # age group
+        demographic: AgeGroup
+        hair_px = int((hair_d | hair_g)[head_mask].sum()) if head_mask is not None else 0
+        grey_px = int(hair_g[head_mask].sum()) if head_mask is not None else 0
+        if hair_px >= 2 and grey_px / hair_px >= float(self.config["grey_hair_share"]):
+            demographic = "senior"
+        elif height < float(self.config["child_max_height_m"]):
+            demographic = "child"
+        else:
+            demographic = "adult"
+
+        # the viewing basis at this pedestrian: e = toward the camera, r = image right (ground plane, camera axes)
+        dx, dz = lateral, z
+        norm = math.hypot(dx, dz)
+        d = (dx / norm, dz / norm)
+        e = (-d[0], -d[1])
+        r = (d[1], -d[0])
+        to_path = (-1.0 if lateral > 0 else 1.0, 0.0)
+
+        # gaze from the skin cap of the head
+        gaze = "toward the roadway"
+        if head_mask is not None and head_mask.sum() >= 3:
+            sk = skin[head_mask].sum() + eyes[head_mask].sum()
+            frac = sk / head_mask.sum()
+            smask = (skin | eyes) & head_mask
+            if smask.any():
+                sy, sx = np.nonzero(smask)
+                ox = (sx.mean() - head_cx) / head_r
+                oy = (sy.mean() - head_cy) / head_r
+            else:
+                ox = oy = 0.0
+            if phone.any() and frac > 0.1 and oy > 0.12:
+                gaze = "down"
+            else:
+                s = float(np.clip(ox / 0.6, -1.0, 1.0))
+                t = math.sqrt(max(0.0, 1 - s * s)) * (1.0 if frac > 0.22 else -1.0)
+                if frac < 0.05:
+                    s, t = 0.0, -1.0
+                g = (s * r[0] + t * e[0], s * r[1] + t * e[1])
+                gaze = gaze_class(g, e, to_path)
+
+        # body orientation from the backpack (it is on the back)
+        torso_rows = slice(torso_top, max(torso_top + 1, bottom - int(0.45 * (bottom - torso_top))))
+        t_shirt = shirt[torso_rows]
+        t_pack = pack[torso_rows]
+        n_shirt = int(t_shirt.sum())
+        n_pack = int(t_pack.sum())
+        if n_shirt + n_pack >= 3:
+            ty, tx = np.nonzero(t_shirt | t_pack)
+            half_w = max(1.0, (tx.max() - tx.min() + 1) / 2.0)
+            share = n_pack / (n_shirt + n_pack)
+            if n_pack:
+                _, px_ = np.nonzero(t_pack)
+                ox = (px_.mean() - tx.mean()) / half_w
+            else:
+                ox = 0.0
+            s = float(np.clip(-ox / 0.45, -1.0, 1.0))
+            t = math.sqrt(max(0.0, 1 - s * s)) * (1.0 if share < 0.12 else -1.0)
+            b = (s * r[0] + t * e[0], s * r[1] + t * e[1])
+            orientation = orientation_class(b, to_path)
+        else:
+            orientation = "parallel to the roadway"
+
+        # posture: legs spread into an inverted V when walking (seen side-on), or one foot lands lower than the
+        # other (seen head-on, the nearer foot is lower in the image); parallel legs read as standing
+        fig_h_px = max(1.0, v_c - v_top)
+        posture = "standing"  # legs hidden: no gait to see
+        if len(legs_rows) >= 4 and feet_visible:
+            pants_rows = np.nonzero(pants.any(axis=1))[0]
+            top = int(pants_rows.min()) if len(pants_rows) else int(legs_rows.min())
+            leg_h = bottom - top + 1
+            band = max(1, int(round(0.1 * leg_h)))
+            top_cols = np.nonzero(leg[top:top + band].any(axis=0))[0]
+            low_cols = np.nonzero(leg[bottom - band + 1:bottom + 1].any(axis=0))[0]
+            spread = 0.0
+            if len(top_cols) and len(low_cols):
+                spread = ((low_cols.max() - low_cols.min()) - (top_cols.max() - top_cols.min())) / fig_h_px
+            cols = np.nonzero(leg.any(axis=0))[0]
+            mid = (cols.min() + cols.max()) / 2.0
+            lowest = [np.nonzero(leg[:, c])[0].max() for c in cols]
+            left = [lw for c, lw in zip(cols, lowest, strict=True) if c < mid]
+            right = [lw for c, lw in zip(cols, lowest, strict=True) if c > mid]
+            step = abs(max(left) - max(right)) if left and right else 0
+            if spread >= float(self.config["walk_stride_ratio"]) or step >= max(2.0, 0.035 * fig_h_px):
+                posture = "walking"
+
+        # raised hand: sleeve or hand clearly above the top of the head
+        raised = False
+        if head_mask is not None:
+            top_rows = np.nonzero((shirt | skin & ~head_mask).any(axis=1))[0]
+            raised = len(top_rows) > 0 and (ay0 + top_rows.min()) < v_top - 0.35 * max(head_d, 2.0)
+        proximity = self._proximity(img, z, lateral, occluded)
+        conf = float(np.clip(fig_h_px / 90.0, 0.15, 0.95)) * (0.5 if occluded else 1.0)
+        return PedestrianObservation(
+            location=location_phrase(z, lateral),
+            bbox=(int(ax0 + xs.min()), int(min(v_top, ay0 + cy0)), int(ax0 + xs.max() + 1), int(ay0 + bottom + 1)),
+            distance_m=round(z, 2), lateral_m=round(lateral, 2), height_m=round(height, 2),
+            orientation=orientation, gaze=gaze, posture=posture,
+            gesture="raised hand" if raised else "none",
+            distraction="phone" if phone.any() else "none",
+            proximity=proximity, demographic=demographic, occluded=occluded, confidence=round(conf, 3),
+        )
+
+    # ---- proximity from ground colours around the feet ------------------------------------------------------
+    def _ground_class(self, img: np.ndarray, z: float, x: float) -> str | None:
+        if z <= 0.5:
+            return None
+        u = self.cx + self.f * x / z
+        v = self.cy + self.f * self.h / z
+        ui, vi = int(u), int(v)
+        if not (0 <= ui < img.shape[1] and 0 <= vi < img.shape[0]):
+            return None
+        px = img[vi, ui]
+        for name, colours in _GROUND_CLASSES:
+            for c in colours:
+                if (np.abs(px.astype(np.int16) - np.array(c, np.int16)) <= 6).all():
+                    return name
+        return None
+
+    def _proximity(self, img: np.ndarray, z: float, lateral: float, occluded: bool) -> str:
+        near: dict[str, int] = {}
+        # a ring of ground samples around the feet (the figure itself covers the centre)
+        for dz in (-0.5, -0.3, 0.0, 0.3, 0.5):
+            for dx in (-0.8, -0.55, -0.35, 0.35, 0.55, 0.8):
+                c = self._ground_class(img, z + dz, lateral + dx)
+                if c == "curb" and abs(dx) > 0.6:
+                    c = "walk"  # a curb this far from the feet is not the one they stand at
+                if c:
+                    near[c] = near.get(c, 0) + 1
+        zebra_near = False
+        for dz in (-2.0, -1.0, 0.0, 1.0, 2.0):
+            for dx in (-2.5, -1.5, 1.5, 2.5):
+                if self._ground_class(img, z + dz, lateral + dx) == "zebra":
+                    zebra_near = True
+        if not near:
+            return "unknown" if occluded else "in the roadway"
+        if near.get("zebra", 0) >= 2 and near.get("zebra", 0) + near.get("road", 0) >= near.get("walk", 0):
+            return "on the crosswalk"
+        if near.get("curb", 0) >= 1 and near.get("walk", 0) >= 1:
+            return "at the curb next to the crosswalk" if zebra_near else "at the curb"
+        if near.get("walk", 0) + near.get("verge", 0) >= near.get("road", 0) + near.get("zebra", 0):
+            return "on the sidewalk"
+        if near.get("curb", 0):
+            return "at the curb"
+        return "in the roadway"
+
+
+_GROUND_CLASSES: tuple[tuple[str, tuple[palette.Colour, ...]], ...] = (
+    ("zebra", (palette.ZEBRA,)),
+    ("road", (palette.ASPHALT, palette.JUNCTION, palette.LANE_MARK, palette.CENTRE_LINE)),
+    ("walk", (palette.SIDEWALK, palette.WALKING_AREA)),
+    ("curb", (palette.CURB,)),
+    ("verge", (palette.TERRAIN,)),
+)
+
+
+def gaze_class(g: tuple[float, float], to_camera: tuple[float, float], to_path: tuple[float, float]) -> str:
+    """Gaze category from a ground-plane direction (shared with the evaluation's ground truth)."""
+    if g[0] * to_camera[0] + g[1] * to_camera[1] > 0.8:
+        return "toward the vehicle"
+    if g[0] * to_path[0] + g[1] * to_path[1] > 0.5:
+        return "toward the roadway"
+    return "away from the roadway"
+
+
+def orientation_class(b: tuple[float, float], to_path: tuple[float, float]) -> str:
+    """Body orientation category from a ground-plane direction (shared with the ground truth)."""
+    c = b[0] * to_path[0] + b[1] * to_path[1]
+    if c > 0.5:
+        return "facing the roadway"
+    if c < -0.5:
+        return "facing away from the roadway"
+    return "parallel to the roadway"
