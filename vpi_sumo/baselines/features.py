@@ -4,7 +4,8 @@ Two views of the same buffer (20 Hz states from episode start to the trigger, wo
 
 - ``aggregate_features``: the SVM's 12 aggregate features (mean / std of pedestrian speed and of distance,
   speed extrema, relative velocity, direction consistency, distance change rate, approach toward the ego's
-  path). Names in ``AGGREGATE_FEATURES``.
+  path). Names in ``AGGREGATE_FEATURES``. Statistics of the pedestrian's velocity leave out the first state,
+  whose finite-difference velocity is zero by construction.
 - ``sequence_features``: the BiLSTM's and CAPformer's 40 steps x 9 features, sampled every ``sequence_dt``
   seconds back from the trigger. Names in ``SEQUENCE_FEATURES``.
 
@@ -153,18 +154,22 @@ def aggregate_features(buffer: TrajectoryBuffer) -> np.ndarray:
     arr = buffer_array(buffer)
     f = ego_frame(arr)
     t = arr[:, 0]
-    ped_v = arr[:, 7:9]
-    speed = f["ped_speed"]
+    # pedestrian-velocity statistics skip the first state: its finite difference has no predecessor and
+    # perception sets it to zero, which would pin the speed minimum at 0 for every buffer
+    moving = slice(1, None) if len(arr) > 1 else slice(None)
+    ped_v = arr[moving, 7:9]
+    speed = f["ped_speed"][moving]
+    crossing = f["v_cross"][moving]
     path_length = float(speed.sum())
     consistency = float(np.linalg.norm(ped_v.sum(axis=0)) / path_length) if path_length > 1e-9 else 0.0
     span = float(t[-1] - t[0])
     dist = f["distance"]
     distance_rate = float((dist[-1] - dist[0]) / span) if span > 1e-9 else 0.0
-    recent = t >= t[-1] - RECENT_WINDOW_S + 1e-9
+    recent = t[moving] >= t[-1] - RECENT_WINDOW_S + 1e-9
     return np.array([
         speed.mean(), speed.std(), dist.mean(), dist.std(), speed.max(), speed.min(),
         f["rel_speed"].mean(), consistency, distance_rate,
-        f["v_cross"].mean(), f["v_cross"][recent].mean(), f["lat"][-1],
+        crossing.mean(), crossing[recent].mean(), f["lat"][-1],
     ], dtype=np.float64)
 
 

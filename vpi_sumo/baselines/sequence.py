@@ -2,7 +2,8 @@
 
 Training (paper Sec. 4.2): Adam, lr 1e-3, batch 16, binary cross-entropy on the logit, up to 100 epochs,
 early stopping on a validation part of the training set (``val_fraction``, stratified by intent): training
-stops after ``patience`` epochs without a lower validation loss and the weights of the best epoch are kept.
+stops after ``patience`` epochs in which the validation loss did not fall by more than ``min_delta`` below
+its best, and the weights of the best epoch are kept.
 Every random draw is seeded by ``seed`` (weights, dropout, batch order, validation split), torch runs with
 deterministic algorithms and a fixed thread count, so one seed gives one model.
 
@@ -40,6 +41,7 @@ TRAINING_DEFAULTS: dict[str, Any] = {
     "batch_size": 16,
     "epochs": 100,
     "patience": 10,
+    "min_delta": 1e-4,
     "val_fraction": 0.2,
     "seed": 0,
     "threads": 2,
@@ -124,7 +126,7 @@ class SequenceModel(BaselineModel):
             net.eval()
             with torch.no_grad():
                 val_loss = float(loss_fn(net(xv), yv))
-            if val_loss < best_loss - 1e-6:
+            if val_loss < best_loss - float(self.config["min_delta"]):
                 best_loss, best_epoch = val_loss, epoch + 1
                 best_state = {k: v.detach().clone() for k, v in net.state_dict().items()}
             elif epoch + 1 - best_epoch >= patience:

@@ -48,7 +48,10 @@ def synthetic_buffer(rng: np.random.Generator, intent: Intent, hard: bool = Fals
     side = rng.choice([-1.0, 1.0])
     ped0 = np.array([crossing + rng.uniform(-1.0, 1.0), side * rng.uniform(2.5, 4.5)])
     walk_speed = rng.uniform(0.9, 2.0)
-    start_delay = rng.uniform(0.0, 1.5)
+    # the pedestrian acts 1-4 s before the ego would reach the trigger radius, as at a real crossing
+    arrival = max(0.0, (crossing - TRIGGER_RADIUS) / ego_speed)
+    start_delay = max(0.0, arrival - rng.uniform(1.0, 4.0))
+    cross_length = abs(ped0[1]) + rng.uniform(2.0, 5.0)  # to the far side of the ego's lane, then stands
     stroll = rng.random() < 0.4  # yielding pedestrians who walk along the sidewalk instead of standing
     stroll_speed = rng.uniform(0.4, 1.3) * rng.choice([-1.0, 1.0])
 
@@ -60,7 +63,8 @@ def synthetic_buffer(rng: np.random.Generator, intent: Intent, hard: bool = Fals
         if hard:  # hesitation: stops for a while after the first steps, then goes
             pause = (t >= start_delay + 0.5) & (t < start_delay + 0.5 + rng.uniform(0.8, 1.6))
             going &= ~pause
-        vy_ped[going] = -side * walk_speed
+        walked = np.cumsum(going) * DT * walk_speed
+        vy_ped[going & (walked <= cross_length)] = -side * walk_speed
     else:
         if stroll:
             vx_ped[:] = stroll_speed
