@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 
 from vpi_sumo.control.base import ControlCommand, ControlInput, Controller
+from vpi_sumo.control.controller import predicted_intent
 from vpi_sumo.errors import ModelCallError
 from vpi_sumo.evaluation.metrics import compute_episode_metrics
 from vpi_sumo.evaluation.ttc import ttc_series
@@ -85,6 +86,7 @@ class EpisodeOutput:
     frames: dict[str, np.ndarray] = field(default_factory=dict)  # file name -> BGR image
     animation: list[np.ndarray] = field(default_factory=list)
     buffer: TrajectoryBuffer | None = None  # the trajectory buffer at the first trigger
+    first_decision: Decision | None = None
     n_steps: int = 0
 
 
@@ -160,7 +162,6 @@ class EpisodeRunner:
         ego_start_s = g.ego_start_s
         project = g.ego_path.project
         point_at = g.walk_path.point_at
-        heading_at = g.walk_path.heading_at
         est_update = est.update
         ego_read = world.ego_read
         target_xy = world.target_xy
@@ -211,9 +212,15 @@ class EpisodeRunner:
                     offset = pp.offset
                     nlx, nly = pp.normal_left
                     v_normal = row[7] * nlx + row[8] * nly
-                    nearer0 = (px - z0[0]) ** 2 + (py - z0[1]) ** 2 <= (px - z1[0]) ** 2 + (py - z1[1]) ** 2
-                    # n_away: the path normal pointing to the side of the nearer safe zone (curb)
-                    away_speed = (zone_sides[0] if nearer0 else zone_sides[1]) * v_normal
+                    # n_away (Eq. 9): inside the corridor, the path normal toward the nearer safe zone (curb);
+                    # outside it, away from the path on the pedestrian's own side, so that walking on toward
+                    # the far curb only counts once the pedestrian has cleared the corridor
+                    if -half_w <= offset <= half_w:
+                        nearer0 = (px - z0[0]) ** 2 + (py - z0[1]) ** 2 <= (px - z1[0]) ** 2 + (py - z1[1]) ** 2
+                        away_sign = zone_sides[0] if nearer0 else zone_sides[1]
+                    else:
+                        away_sign = 1.0 if offset > 0 else -1.0
+                    away_speed = away_sign * v_normal
                     # the rule-based baseline's "speed toward": toward the path (default) or the bumper
                     if toward_path:
                         toward = -v_normal if offset >= 0 else v_normal
@@ -243,8 +250,7 @@ class EpisodeRunner:
             prev_progress = progress
             nx, ny = point_at(progress)
             if (nx, ny) != last_xy:  # a standing pedestrian needs no new puppet command
-                heading = heading_at(progress)
-                move_target(nx, ny, heading if motion.facing_forward else (heading + 180.0) % 360.0)
+                move_target(nx, ny)
                 last_xy = (nx, ny)
             if stop_at is not None and t >= stop_at - 1e-9:
                 out.row["snapshot"] = self._snapshot(world, sc, est, t, cue_model, motion, walked, parts)
@@ -320,6 +326,8 @@ class EpisodeRunner:
         if not decision.latency_s:
             decision.latency_s = time.perf_counter() - start
         out.decisions.append(_decision_record(decision, context, parts.spec, description))
+        if out.first_decision is None:
+            out.first_decision = decision
         return decision
 
     def _snapshot(self, world: EpisodeWorld, sc: Scenario, est: StateEstimator, t: float, cue_model: CueModel,
@@ -350,12 +358,9 @@ class EpisodeRunner:
     def _finish_row(self, out: EpisodeOutput, sc: Scenario, parts: MethodParts, collision: bool,
                     sumo_collision: bool) -> None:
         decisions = out.decisions
-        pred_intent = decisions[0]["intent"] if decisions else None
-        pred_age = decisions[0].get("age_group") if decisions else None
-        fired = getattr(parts.controller, "fired", None)
-        if parts.spec.controller == "rule_brake":
-            # the rule-based baseline predicts non-yielding when its rule fired at any step after the trigger
-            pred_intent = ("non_yielding" if fired else "yielding") if decisions else None
+        # the rule-based baseline predicts from whether its rule fired after the trigger; others, first decision
+        pred_intent = predicted_intent(parts.controller, out.first_decision)
+        pred_age = out.first_decision.age_group if out.first_decision else None
         m = compute_episode_metrics(out.steps, intent=sc.intent, pred_intent=pred_intent, nominal_speed=sc.ego_speed_mps,
                                     collision=collision, config=self.config.metrics)
         alpha = parts.controller.alpha

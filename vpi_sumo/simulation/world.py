@@ -43,6 +43,7 @@ EGO_SPEED_MODE = 27
 PED_RADIUS_M = 0.25
 # Body proportions: shoulder width as a fraction of height
 SHOULDER_RATIO = 0.25
+INVALID_ANGLE = -1073741824.0  # libsumo.constants.INVALID_DOUBLE_VALUE: "let SUMO decide"
 WALK_ALONG_LEAD_M = 10.0  # a walk_along pedestrian starts this far up the sidewalk from the corner
 
 
@@ -245,21 +246,26 @@ class EpisodeWorld:
             sim.trafficlight.setPhaseDuration(layout.tls_id, 120.0)
         # target pedestrian, puppeted along the walking path
         x0, y0 = g.walk_path.point_at(0.0)
-        edge = layout.sidewalk_edge_near(x0, y0) if hasattr(layout, "sidewalk_edge_near") else None
-        edge = edge or self._nearest_sidewalk_edge(x0, y0)
-        sim.person.add(TARGET_ID, edge, 1.0, depart=-3, typeID="DEFAULT_PEDTYPE")
-        # a near-zero own speed: between puppet commands SUMO must not walk the person on by itself
-        sim.person.appendWalkingStage(TARGET_ID, [edge], 2.0, speed=0.001)
+        self._add_target(x0, y0)
+        self._last_xy = (x0, y0)
         self._bystanders: list[str] = []
         if scenario.bystanders:
             self._add_bystanders(scenario.bystanders, scenario.seed)
         self.step()  # inserts the ego and the pedestrian
-        self.move_target(x0, y0, g.road_heading)
+        self.move_target(x0, y0)
         if EGO_ID not in sim.vehicle.getIDList():
             raise EpisodeError("the ego vehicle could not be inserted")
         self._collided = False
 
     # -- setup helpers ----------------------------------------------------------------------------------------
+    def _add_target(self, x: float, y: float) -> None:
+        edge = self._nearest_sidewalk_edge(x, y)
+        self.sim.person.add(TARGET_ID, edge, 1.0, depart=-3, typeID="DEFAULT_PEDTYPE")
+        # a near-zero own speed: between puppet commands SUMO must not walk the person on by itself;
+        # a far arrival point, so that the walking stage does not end while the puppet stands on its edge
+        self.sim.person.appendWalkingStage(TARGET_ID, [edge], self.sim.lane.getLength(f"{edge}_0") - 0.5,
+                                           speed=0.001)
+
     def _nearest_sidewalk_edge(self, x: float, y: float) -> str:
         best, best_d = None, math.inf
         for arm_sides in self.layout.sidewalk_lane.values():
@@ -314,10 +320,20 @@ class EpisodeWorld:
         return x, y, v.getSpeed(EGO_ID), v.getAngle(EGO_ID), v.getLaneID(EGO_ID), v.getDistance(EGO_ID)
 
     def target_xy(self) -> tuple[float, float]:
-        return self.sim.person.getPosition(TARGET_ID)
+        try:
+            return self.sim.person.getPosition(TARGET_ID)
+        except self.sim.TraCIException:
+            # SUMO ends a puppet's walking stage in rare cases (e.g. it maps it onto the end of its route);
+            # put the person back where the script has it
+            self._add_target(*self._last_xy)
+            self.move_target(*self._last_xy)
+            return self._last_xy
 
-    def move_target(self, x: float, y: float, heading: float) -> None:
-        self.sim.person.moveToXY(TARGET_ID, "", x, y, heading, 2)
+    def move_target(self, x: float, y: float) -> None:
+        """Puppet the target to (x, y). The angle is left to SUMO (from the motion): an angle against the
+        walking stage's direction makes SUMO 1.28 end the stage and drop the person."""
+        self.sim.person.moveToXY(TARGET_ID, "", x, y, INVALID_ANGLE, 2)
+        self._last_xy = (x, y)
         self.session.pending_move = True
 
     def command_ego(self, speed: float | None) -> None:
