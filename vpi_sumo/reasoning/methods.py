@@ -197,7 +197,10 @@ class MethodReasoner(Reasoner):
                       raw_text=result.content, latency_s=result.latency_s)
         if not parsed.ok:
             extras["error_kind"] = "invalid_answer"
-            return Decision.conservative(f"invalid answer: {parsed.error}", **common), parsed.age_group
+            # built directly: Decision.conservative's own ``reason`` parameter would clash with the REASON field
+            reason = f"invalid answer: {parsed.error}"
+            fallback = Decision(intent="non_yielding", fallback=True, fallback_reason=reason, **common)
+            return fallback, parsed.age_group
         return Decision(intent=parsed.intent, **common), parsed.age_group  # type: ignore[arg-type]
 
     def close(self) -> None:
