@@ -38,7 +38,7 @@ SECTION_DEFAULTS: dict[str, dict[str, Any]] = {
                    "max_duration_s": 45.0, "description": ""},
     "perception": {"trigger_radius_m": 15.0, "corridor_half_width_m": 1.5, "is_junction": "lane",
                    "max_triggers": 3, "rule_speed": "toward_path"},
-    "simulation": {"native_yielding": False, "sumo_options": {}},
+    "simulation": {"native_yielding": False, "sumo_options": {}, "pedestrian": True},
     "output": {"trajectories": True, "frames": True, "animation_every": 0, "animation_format": "gif"},
 }
 TOP_LEVEL = {"experiment", "scenarios", "methods", "perception", "simulation", "metrics", "output", "servers",

@@ -50,6 +50,7 @@ STRIDE_M = 1.4  # one gait cycle (two steps) per 1.4 m walked: drives the render
 TRACK_S = 3.0  # seconds of pedestrian track drawn in the top-down view
 END_MARGIN_M = 5.0  # run on this far past the traversal window before ending
 EGO_LENGTH_M, EGO_WIDTH_M = 4.6, 1.9  # routes/ego.rou.xml vType "ego"
+REMOTE_SPOT = (-140.0, 8.5)  # west arm, north sidewalk, 140 m from the junction: the no-pedestrian baseline
 
 
 @dataclass
@@ -139,6 +140,10 @@ class EpisodeRunner:
             native_yielding=bool(cfg.simulation["native_yielding"]),
             extra_options={str(k): str(v) for k, v in cfg.simulation["sumo_options"].items()},
         )
+        # the no-pedestrian baseline: the target stands far away on a side street and never interacts
+        with_pedestrian = bool(cfg.simulation["pedestrian"])
+        if not with_pedestrian:
+            world.move_target(*REMOTE_SPOT)
         g = world.geometry
         behaviour = make_behaviour(sc.behaviour, g.marks, speed=sc.ped_speed_mps, age_group=sc.age_group,
                                    gap_s=sc.gap_s, params=sc.behaviour_params)
@@ -241,6 +246,13 @@ class EpisodeRunner:
                     out.animation.append(_render_front(self.config, snap))
             elif near_zone and end_s is None:
                 end_s = ego_s + traversal_m + END_MARGIN_M
+            if not with_pedestrian:
+                sim_step()
+                out.n_steps += 1
+                t = round(t + dt, 6)
+                if (end_s is not None and ego_s > end_s) or t >= max_t:
+                    break
+                continue
             # the pedestrian's script sees the ego (it is part of the simulated world, not of perception)
             to_conflict = conflict_s - ego_s
             motion = behaviour_step(EgoSeen(t, dt, to_conflict / ev if to_conflict >= 0 and ev >= 0.05
@@ -379,7 +391,6 @@ class EpisodeRunner:
             "min_distance_m": "" if m.min_distance_m is None else round(m.min_distance_m, 3),
             "max_decel_mps2": round(m.max_decel_mps2, 3), "stopped": int(m.stopped),
             "sumo_collision": int(sumo_collision), "intent_outcome": outcome,
-            "latency_s": round(sum(d.get("latency_s", 0.0) for d in decisions), 4),
             "sim_time_s": round(out.steps[-1].t, 2) if out.steps else 0.0,
         })
 

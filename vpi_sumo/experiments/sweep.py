@@ -37,7 +37,7 @@ EPISODE_COLUMNS: tuple[str, ...] = (
     "traversal_time_s", "braked", "false_alarm", "speed_maintained", "alpha", "error",
     # extras
     "behaviour", "ego_route", "occluder", "unnecessary_braking", "n_triggers", "trigger_time_s",
-    "min_distance_m", "max_decel_mps2", "stopped", "sumo_collision", "intent_outcome", "latency_s", "sim_time_s",
+    "min_distance_m", "max_decel_mps2", "stopped", "sumo_collision", "intent_outcome", "sim_time_s",
 )
 
 

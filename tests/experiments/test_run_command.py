@@ -1,0 +1,141 @@
+"""`vpi-sumo run`: outputs, determinism across worker counts, bad input, failures inside an episode."""
+
+from __future__ import annotations
+
+import csv
+import json
+from pathlib import Path
+
+import pytest
+
+from vpi_sumo.cli import main
+
+REPO = Path(__file__).resolve().parents[2]
+SMOKE = REPO / "experiments" / "smoke.toml"
+
+REQUIRED = ["scenario_id", "dataset", "method", "seed", "age_group", "intent", "ambiguity", "ego_speed_kmh",
+            "ped_speed_mps", "triggered", "pred_intent", "pred_age", "fallback", "min_ttc_s", "conflict",
+            "collision", "traversal_time_s", "braked", "false_alarm", "speed_maintained", "alpha", "error"]
+
+
+def read_rows(path: Path) -> list[dict[str, str]]:
+    with path.open() as fh:
+        return list(csv.DictReader(fh))
+
+
+@pytest.fixture(scope="module")
+def smoke_runs(tmp_path_factory):
+    base = tmp_path_factory.mktemp("smoke")
+    assert main(["run", str(SMOKE), "--out", str(base / "w1"), "--workers", "1", "--quiet"]) == 0
+    assert main(["run", str(SMOKE), "--out", str(base / "w2"), "--workers", "2", "--quiet"]) == 0
+    return base
+
+
+def test_smoke_writes_every_output(smoke_runs: Path) -> None:
+    out = smoke_runs / "w1"
+    rows = read_rows(out / "episodes.csv")
+    assert len(rows) == 20 and all(not r["error"] for r in rows)
+    assert set(REQUIRED) <= set(rows[0])
+    assert {r["intent"] for r in rows} == {"yielding", "non_yielding"}
+    assert {r["age_group"] for r in rows} == {"child", "adult", "senior"}
+    for r in rows:
+        traj = out / "trajectories" / f"{r['scenario_id']}__{r['method']}.csv"
+        steps = read_rows(traj)
+        assert len(steps) > 100
+        assert {"time", "veh_x", "ped_x", "distance", "mode", "tier", "decel_cmd", "ttc"} <= set(steps[0])
+        times = [float(s["time"]) for s in steps]
+        assert all(b - a == pytest.approx(0.05) for a, b in zip(times, times[1:]))
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert manifest["versions"]["eclipse-sumo"] and manifest["episodes"] == 20
+    assert manifest["seeds"]["scenarios"]["smoke-01"] == 101
+    decisions = [json.loads(line) for line in (out / "decisions.jsonl").read_text().splitlines()]
+    assert len(decisions) >= 20
+
+
+def test_same_seed_same_episodes_csv_whatever_the_worker_count(smoke_runs: Path) -> None:
+    assert (smoke_runs / "w1" / "episodes.csv").read_bytes() == (smoke_runs / "w2" / "episodes.csv").read_bytes()
+
+
+def write_config(tmp_path: Path, body: str) -> Path:
+    p = tmp_path / "c.toml"
+    p.write_text(body)
+    return p
+
+
+GOOD_SCENARIO = '{id = "a", intent = "non_yielding", behaviour = "cross"}'
+
+
+@pytest.mark.parametrize(("body", "needle"), [
+    (f'[experiment]\nnmae = "x"\n[scenarios]\nlist = [{GOOD_SCENARIO}]\n[methods]\nrun = ["oracle"]',
+     "experiment.nmae"),
+    (f'[experiment]\nseed = "one"\n[scenarios]\nlist = [{GOOD_SCENARIO}]\n[methods]\nrun = ["oracle"]',
+     "experiment.seed"),
+    (f'[experiment]\nnetwork = "nowhere.net.xml"\n[scenarios]\nlist = [{GOOD_SCENARIO}]\n[methods]\n'
+     'run = ["oracle"]', "nowhere.net.xml"),
+    ('[scenarios]\nfile = "missing.json"\n[methods]\nrun = ["oracle"]', "missing.json"),
+    ('[scenarios]\nlist = [{id = "a", ego_speed_kmh = 300.0}]\n[methods]\nrun = ["oracle"]',
+     "ego_speed_kmh"),
+    ('[scenarios]\nlist = [{id = "a", intent = "yielding", behaviour = "cross"}]\n[methods]\nrun = ["oracle"]',
+     "intent"),
+    (f'[scenarios]\nlist = [{GOOD_SCENARIO}]\n[methods]\nrun = ["telepathy"]', "telepathy"),
+    (f'[scenarios]\nlist = [{GOOD_SCENARIO}]\n[methods]\nrun = ["oracle"]\n[controller.tiered]\nalpha = 3',
+     "alpha"),
+    ('[scenarios]\ngenerate = {count = 0}\n[methods]\nrun = ["oracle"]', "scenarios.generate.count"),
+    ('[scenarios]\nlist = [{id = "a", occluder = true, ego_route = "left"}]\n[methods]\nrun = ["oracle"]',
+     "occluder"),
+    (f'[scenarios]\nlist = [{GOOD_SCENARIO}]\n[methods]\nrun = ["oracle"]\n[metrics]\nttc_scope = "x"',
+     "ttc_scope"),
+])
+def test_bad_input_is_one_line_exit_2_nothing_written(tmp_path: Path, capsys, body: str, needle: str) -> None:
+    cfg = write_config(tmp_path, body)
+    out = tmp_path / "out"
+    assert main(["run", str(cfg), "--out", str(out), "--quiet"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and needle in err
+    assert not out.exists()
+
+
+def test_missing_config_file(tmp_path: Path, capsys) -> None:
+    assert main(["run", str(tmp_path / "nope.toml"), "--out", str(tmp_path / "o")]) == 2
+    assert "nope.toml" in capsys.readouterr().err
+
+
+def test_existing_results_are_not_overwritten(smoke_runs: Path, capsys) -> None:
+    before = (smoke_runs / "w1" / "episodes.csv").read_bytes()
+    assert main(["run", str(SMOKE), "--out", str(smoke_runs / "w1"), "--quiet"]) == 2
+    assert "--overwrite" in capsys.readouterr().err
+    assert (smoke_runs / "w1" / "episodes.csv").read_bytes() == before
+
+
+def test_a_failing_episode_becomes_an_error_row_and_the_sweep_goes_on(tmp_path: Path, monkeypatch) -> None:
+    from vpi_sumo.experiments import episode
+
+    real = episode.EpisodeRunner.run
+
+    def flaky(self, sc, method, **kw):
+        if sc.id == "smoke-03":
+            raise RuntimeError("SUMO said no")
+        return real(self, sc, method, **kw)
+
+    monkeypatch.setattr(episode.EpisodeRunner, "run", flaky)
+    out = tmp_path / "o"
+    assert main(["run", str(SMOKE), "--out", str(out), "--quiet", "--methods", "oracle"]) == 0
+    rows = read_rows(out / "episodes.csv")
+    assert len(rows) == 10
+    bad = [r for r in rows if r["error"]]
+    assert [r["scenario_id"] for r in bad] == ["smoke-03"] and "SUMO said no" in bad[0]["error"]
+    assert all(r["triggered"] == "1" for r in rows if not r["error"])
+
+
+def test_generated_scenarios_are_exported_and_reloadable(tmp_path: Path) -> None:
+    from vpi_sumo.experiments.config import load_config
+
+    gen = tmp_path / "gen.toml"
+    gen.write_text('[scenarios]\ngenerate = {count = 12, seed = 4}\n[methods]\nrun = ["oracle"]')
+    target = tmp_path / "list.json"
+    assert main(["scenarios", str(gen), "--out", str(target)]) == 0
+    listed = tmp_path / "listed.toml"
+    listed.write_text(f'[scenarios]\nfile = "{target}"\n[methods]\nrun = ["oracle"]')
+    generated = [s.to_json() for s in load_config(gen).scenarios]
+    assert len(generated) == 12
+    assert [s.to_json() for s in load_config(listed).scenarios] == generated

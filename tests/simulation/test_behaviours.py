@@ -1,0 +1,132 @@
+"""Each behaviour script does what its name says, and its ground-truth label matches its outcome (pure, no SUMO).
+
+A fake ego approaches the conflict point at constant speed and never brakes; a second run has it stop short of
+the conflict point for a while (a false alarm), which must not turn a yielding pedestrian into a crosser.
+"""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from vpi_sumo.simulation.behaviours import YIELD_MARGIN_M, EgoSeen, PathMarks, make_behaviour
+from vpi_sumo.simulation.scenario import BEHAVIOURS, intent_for
+
+MARKS = PathMarks(p_curb=1.5, p_enter=5.25, p_exit=8.25, p_end=18.0)
+DT = 0.05
+
+
+def run(name: str, params: dict[str, float], *, ego_speed: float = 8.0, ego_start: float = 90.0,
+        stop_for_s: float = 0.0, age: str = "adult", speed: float = 1.4, gap: float = 1.5):
+    marks = MARKS if name != "walk_along" else PathMarks(10.0, math.inf, math.inf, 40.0)
+    b = make_behaviour(name, marks, speed=speed, age_group=age, gap_s=gap, params=params)
+    ego = -ego_start  # ego position along its path; the conflict point is at 0
+    stop_left = stop_for_s
+    trace = []
+    for i in range(int(40 / DT)):
+        t = i * DT
+        if stop_for_s and ego > -12.0 and stop_left > 0:
+            v = 0.0
+            stop_left -= DT
+        else:
+            v = ego_speed
+        ego += v * DT
+        tta = -ego / v if (ego < 0 and v > 0.05) else math.inf
+        m = b.step(EgoSeen(t, DT, tta, ego > 6.0))
+        trace.append((t, ego, m))
+    return trace
+
+
+def entered_ahead(trace, marks: PathMarks = MARKS) -> bool:
+    """The outcome: the pedestrian is inside the corridor while the ego has not yet reached the conflict."""
+    return any(marks.p_enter <= m.progress <= marks.p_exit and ego < 0 for _, ego, m in trace)
+
+
+PARAMS = {
+    "cross": {}, "dash": {"dash_speed_mps": 3.5, "onset_s": 0.2}, "wait": {"go_after_pass": 1.0},
+    "walk_along": {}, "hesitate": {"pause_s": 1.5, "stop_in_corridor": 1.0},
+    "false_start": {"step_out_m": 1.2, "go_after_pass": 1.0}, "stop_mid": {"stop_s": 2.0, "stop_in_corridor": 1.0},
+    "reverse": {"step_out_m": 3.0},
+}
+VARIANTS = [(b, PARAMS[b]) for b in BEHAVIOURS] + [
+    ("hesitate", {"pause_s": 1.0, "stop_in_corridor": 0.0}),
+    ("stop_mid", {"stop_s": 1.0, "stop_in_corridor": 0.0}),
+]
+
+
+@pytest.mark.parametrize(("name", "params"), VARIANTS)
+@pytest.mark.parametrize("age", ["child", "adult", "senior"])
+@pytest.mark.parametrize("stop_for_s", [0.0, 6.0])
+def test_label_matches_outcome(name: str, params: dict[str, float], age: str, stop_for_s: float) -> None:
+    trace = run(name, params, age=age, stop_for_s=stop_for_s, speed={"child": 1.5, "adult": 1.4, "senior": 1.0}[age])
+    expected = intent_for(name, params)
+    marks = MARKS if name != "walk_along" else PathMarks(10.0, math.inf, math.inf, 40.0)
+    assert ("non_yielding" if entered_ahead(trace, marks) else "yielding") == expected
+
+
+def test_curb_waiter_never_enters_the_road_before_the_ego_passes() -> None:
+    trace = run("wait", {"go_after_pass": 0.0})
+    assert max(m.progress for _, _, m in trace) < MARKS.p_curb
+    assert trace[-1][2].phase == "wait"
+
+
+def test_crosser_crosses() -> None:
+    trace = run("cross", {})
+    assert trace[-1][2].progress == pytest.approx(MARKS.p_end)
+    assert any(m.phase == "cross" for _, _, m in trace)
+
+
+def test_walk_along_stays_on_the_sidewalk_and_walks() -> None:
+    trace = run("walk_along", {})
+    assert trace[-1][2].progress > 20.0  # walked on
+    assert all(m.phase in ("wait", "along") for _, _, m in trace)
+
+
+def test_dash_onset_is_under_0_3_s() -> None:
+    trace = run("dash", {"dash_speed_mps": 4.0, "onset_s": 0.25})
+    start = next(i for i, (_, _, m) in enumerate(trace) if m.speed > 0.05)
+    reached = next(i for i, (_, _, m) in enumerate(trace) if m.speed >= 0.95 * 4.0)
+    assert (reached - start) * DT < 0.3
+
+
+def test_hesitate_stops_then_goes() -> None:
+    trace = run("hesitate", {"pause_s": 2.0, "stop_in_corridor": 1.0})
+    phases = [m.phase for _, _, m in trace]
+    first_wait = phases.index("wait")
+    assert "approach" in phases[:first_wait] and "cross" in phases[first_wait:]
+    still = [m for _, _, m in trace if m.phase == "wait"]
+    assert len(still) * DT >= 2.0
+
+
+def test_false_start_steps_off_then_retreats() -> None:
+    trace = run("false_start", {"step_out_m": 1.2})
+    progress = [m.progress for _, _, m in trace]
+    peak = max(progress)
+    assert peak > MARKS.p_curb + 0.5  # stepped off the curb
+    assert peak <= MARKS.p_enter - YIELD_MARGIN_M + 1e-9  # never into the ego's corridor
+    assert progress[-1] < MARKS.p_curb  # back on the sidewalk
+    assert any(m.phase == "retreat" and not m.facing_forward for _, _, m in trace)
+
+
+def test_stop_mid_stops_inside_corridor_when_non_yielding() -> None:
+    trace = run("stop_mid", {"stop_s": 2.0, "stop_in_corridor": 1.0})
+    stopped = [m for _, _, m in trace if m.phase == "stopped"]
+    assert stopped and all(MARKS.p_enter <= m.progress <= MARKS.p_exit for m in stopped)
+
+
+def test_reverse_turns_back() -> None:
+    trace = run("reverse", {"step_out_m": 2.0})
+    speeds = [m.speed for _, _, m in trace]
+    assert max(speeds) > 0.5 and min(speeds) < -0.5  # forward, then backward
+    assert trace[-1][2].progress < MARKS.p_curb
+
+
+def test_slower_age_groups_start_slower() -> None:
+    def time_to_speed(age: str) -> float:
+        trace = run("cross", {}, age=age)
+        start = next(i for i, (_, _, m) in enumerate(trace) if m.speed > 0.0)
+        end = next(i for i, (_, _, m) in enumerate(trace) if m.speed >= 1.39)
+        return (end - start) * DT
+
+    assert time_to_speed("child") < time_to_speed("adult") < time_to_speed("senior")
