@@ -248,8 +248,8 @@ def _load_cached(path_str: str, mtime: float) -> SceneGeometry:
                     sidewalks.append(poly)
         if func:
             continue
-        drive = sorted((ln for ln in edge.getLanes()
-                        if not (ln.allows("pedestrian") and not ln.allows("passenger"))), key=lambda ln: ln.getIndex())
+        drive = [ln for ln in edge.getLanes() if not (ln.allows("pedestrian") and not ln.allows("passenger"))]
+        drive.sort(key=lambda ln: ln.getIndex())
         if not drive:
             continue
         has_sidewalk = any(ln.allows("pedestrian") and not ln.allows("passenger") for ln in edge.getLanes())

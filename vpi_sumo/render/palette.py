@@ -38,7 +38,7 @@ PHONE: Colour = (255, 255, 0)  # a lit screen
 SKIN: Colour = (135, 165, 215)
 EYES: Colour = (40, 30, 30)
 HAIR_DARK: Colour = (30, 45, 75)
-HAIR_GREY: Colour = (222, 222, 228)
+HAIR_GREY: Colour = (200, 190, 215)  # silver: kept apart from the white road markings
 CANE: Colour = (40, 60, 90)
 
 # the clothing saturation threshold the describer uses (HSV S in 0..255); every non-clothing colour stays below

@@ -22,7 +22,7 @@ BACKGROUND = (60, 85, 70)
 TRIGGER_COLOUR = (0, 200, 255)
 TIER_COLOURS = ((80, 220, 80), (0, 220, 255), (0, 140, 255), (40, 40, 230))  # tier 1 (mild) .. tier 4
 CORRIDOR_COLOUR = (255, 200, 120)
-TRACK_COLOUR = (255, 0, 255)
+TRACK_COLOUR = (255, 90, 255)
 EGO_COLOUR = (240, 170, 40)
 
 
@@ -97,8 +97,10 @@ def render_topdown(geometry: SceneGeometry, snapshot: SceneSnapshot, size: tuple
     for p in snapshot.pedestrians:
         track = snapshot.tracks.get(p.id, ())
         if len(track) >= 2:
-            cv2.polylines(img, [view.px(np.asarray(track)).reshape(-1, 1, 2)], False, TRACK_COLOUR, 1,
-                          cv2.LINE_AA, shift=2)
+            cv2.polylines(img, [view.px(np.asarray(track)).reshape(-1, 1, 2)], False, TRACK_COLOUR, 2,
+                          cv2.LINE_8, shift=2)
+            for tx, ty in track[::5]:
+                cv2.circle(img, view.pt(tx, ty), 2, TRACK_COLOUR, -1, cv2.LINE_8)
         q = view.pt(p.x, p.y)
         r = max(3, int(round(0.35 * view.scale)))
         cv2.circle(img, q, r, (255, 0, 255) if p.is_target else (200, 120, 200), -1, cv2.LINE_AA)

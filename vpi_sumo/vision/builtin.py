@@ -27,6 +27,7 @@ from typing import Any
 import cv2
 import numpy as np
 
+from vpi_sumo.errors import InputError
 from vpi_sumo.records import AgeGroup, Description, PedestrianObservation
 from vpi_sumo.render import palette
 from vpi_sumo.render.camera import HFOV_DEG, IMAGE_HEIGHT, IMAGE_WIDTH, MOUNT_HEIGHT_M, focal_length_px
@@ -67,6 +68,9 @@ class BuiltinDescriber(VisionDescriber):
             "curb_m": 0.8,
             "crosswalk_near_m": 2.5,
             "walk_stride_ratio": 0.12,
+            # share of sampled pixels that must be scene palette colours: below it the image is not a frame
+            # of the synthetic camera (e.g. a real photo) and the describer refuses rather than guess
+            "min_palette_share": 0.4,
         }
 
     def __init__(self, config: dict[str, Any]) -> None:
@@ -82,6 +86,11 @@ class BuiltinDescriber(VisionDescriber):
     def describe(self, image: np.ndarray) -> Description:
         t0 = time.perf_counter()
         img = check_image(image, "image", self.size)
+        share = palette_share(img)
+        if share < float(self.config["min_palette_share"]):
+            raise InputError(f"image: only {share:.0%} of it is in the synthetic scene's palette; the built-in "
+                             "describer reads frames of the project's renderer only (use the openai describer "
+                             "for real photos)")
         obs = self.observe(img)
         text = format_description(obs)
         conf = obs[0].confidence if obs else 0.5
@@ -134,7 +143,7 @@ class BuiltinDescriber(VisionDescriber):
         # head: the largest skin/hair blob whose centre is in the upper part
         skin = _match(patch, palette.SKIN)
         hair_d = _match(patch, palette.HAIR_DARK)
-        hair_g = _match(patch, palette.HAIR_GREY, 10)
+        hair_g = _match(patch, palette.HAIR_GREY, 8)
         eyes = _match(patch, palette.EYES, 10)
         headish = (skin | hair_d | hair_g | eyes).astype(np.uint8)
         head = None
@@ -335,6 +344,25 @@ class BuiltinDescriber(VisionDescriber):
         if near.get("curb", 0):
             return "at the curb"
         return "in the roadway"
+
+
+def _scene_colours() -> np.ndarray:
+    cols = [palette.SKY, palette.HORIZON_HAZE, palette.TERRAIN, palette.ASPHALT, palette.JUNCTION,
+            palette.LANE_MARK, palette.CENTRE_LINE, palette.ZEBRA, palette.SIDEWALK, palette.WALKING_AREA,
+            palette.CURB, palette.WINDOW]
+    for wall in palette.BUILDING_WALLS:
+        cols += [palette.shade(wall, f) for f in (0.8, 0.9, 1.0)]
+    return np.array(cols, np.int16)
+
+
+_SCENE_COLOURS = _scene_colours()
+
+
+def palette_share(img: np.ndarray, step: int = 16) -> float:
+    """Share of a sparse pixel grid whose colour is one of the static scene's palette colours."""
+    sample = img[::step, ::step].reshape(-1, 1, 3).astype(np.int16)
+    hit = (np.abs(sample - _SCENE_COLOURS[None]) <= 6).all(axis=2).any(axis=1)
+    return float(hit.mean())
 
 
 _GROUND_CLASSES: tuple[tuple[str, tuple[palette.Colour, ...]], ...] = (

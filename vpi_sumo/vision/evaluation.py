@@ -86,72 +86,94 @@ def _figure_pixels(geo: SceneGeometry, cam: PinholeCamera, snap: SceneSnapshot) 
     return int(np.count_nonzero((with_ped != without).any(axis=2)))
 
 
+@dataclass(frozen=True)
+class EvalScene:
+    snapshot: SceneSnapshot
+    camera: PinholeCamera
+    pedestrian: PedestrianView
+    occluder: bool
+
+
+def make_scene(geo: SceneGeometry, index: int, seed: int = 0, occlusion_share: float = 0.5,
+               lay: Layout | None = None) -> EvalScene:
+    """Scene ``index`` of the seeded evaluation set (each index has its own random stream)."""
+    rng = np.random.default_rng([seed, index])
+    lay = lay or layout_from_geometry(geo)
+    cx0, cy0 = geo.centre
+    age = AGE_GROUPS[index % 3]
+    occlude = bool((index // 3) % 2 == 1 and rng.random() < occlusion_share * 2)
+    z = float(rng.uniform(5.0, 30.0))
+    place = "side" if occlude else str(rng.choice(["side", "side", "curb", "crosswalk", "roadway"]))
+    side = 1.0 if (occlude or rng.random() < 0.6) else -1.0
+    ego_x = lay.lane_centres[0] if occlude else float(rng.choice(lay.lane_centres))
+    if place == "crosswalk":
+        py = float(rng.uniform(lay.crossing_y[0] + 0.3, lay.crossing_y[1] - 0.3))
+        px = cx0 + float(rng.uniform(-lay.curb_x + 0.5, lay.curb_x - 0.5))
+    else:
+        py = float(rng.uniform(cy0 - 70.0, lay.crossing_y[0] - 1.0))
+        if place == "curb":
+            off = float(rng.uniform(lay.curb_x + 0.1, lay.curb_x + 0.7))
+        elif place == "roadway":
+            off = float(rng.uniform(lay.curb_x * 0.45, lay.curb_x - 0.4))
+        else:
+            off = float(rng.uniform(lay.curb_x + 0.9, lay.sidewalk_outer_x - 0.3))
+        px = cx0 + side * off
+    # keep the pedestrian inside the 120 deg field of view (with a margin): lateral <= 0.85 z tan 60 deg
+    lateral = abs(px - ego_x)
+    z = max(z, lateral / (0.85 * math.tan(math.radians(60.0))))
+    if place == "crosswalk":
+        z = max(z, 5.0)
+    cam_y = py - z
+    ego = VehicleView("ego", "ego", ego_x, cam_y + CAMERA_BEHIND_BUMPER, 0.0, length=EGO_LENGTH)
+    cam = PinholeCamera.from_ego(ego)
+    lo, hi = HEIGHT_RANGES[age]
+    height = float(rng.uniform(lo, hi))
+    slo, shi = SHOULDER_RANGES[age]
+    senior = age == "senior"
+    to_path = 270.0 if px > cam.x else 90.0
+    body_kind = str(rng.choice(["facing", "parallel", "away"]))
+    body = {"facing": to_path, "parallel": float(rng.choice([0.0, 180.0])), "away": (to_path + 180) % 360}[
+        body_kind] + float(rng.normal(0, 12))
+    to_cam = math.degrees(math.atan2(cam.x - px, cam.y - py)) % 360
+    gaze_kind = str(rng.choice(["vehicle", "roadway", "away", "body"]))
+    gaze = {"vehicle": to_cam, "roadway": to_path, "away": (to_path + 180) % 360, "body": body}[gaze_kind]
+    gaze += float(rng.normal(0, 10))
+    cues = VisualCues(body % 360, gaze % 360, "walking" if rng.random() < 0.5 else "standing",
+                      "raised_hand" if rng.random() < 0.2 else "none", bool(rng.random() < 0.2))
+    ped = PedestrianView(f"ped{index}", px, py, height, float(rng.uniform(slo, shi)), age, cues,
+                         walk_phase=float(rng.uniform(0, 2 * math.pi)),
+                         stooped=senior and rng.random() < 0.5, cane=senior and rng.random() < 0.4)
+    vehicles: tuple[VehicleView, ...] = ()
+    if occlude:
+        car_x = cx0 + side * lay.lane_centres[1]
+        zc = z * (car_x - cam.x) / (px - cam.x) + float(rng.uniform(-4.0, 3.0))
+        centre_y = cam.y + zc
+        vehicles = (VehicleView("parked0", "parked", car_x, centre_y + EGO_LENGTH / 2, 0.0,
+                                height=float(rng.uniform(1.2, 1.5)), color=(60, 60, 170)),)
+    if rng.random() < 0.3:  # oncoming traffic as a distractor
+        vehicles += (VehicleView("onc", "vehicle", cx0 - lay.lane_centres[1], py + float(rng.uniform(5, 40)),
+                                 180.0, color=(200, 200, 200)),)
+    return EvalScene(SceneSnapshot(0.0, ego, vehicles, (ped,)), cam, ped, occlude)
+
+
 def generate_frames(geo: SceneGeometry, n: int, seed: int = 0, occlusion_share: float = 0.5):
     """Yield ``n`` EvalFrames (balanced ages, distances U(5, 30) m, occlusion on for ``occlusion_share``)."""
-    rng = np.random.default_rng(seed)
     lay = layout_from_geometry(geo)
-    cx0, cy0 = geo.centre
     for i in range(n):
-        age = AGE_GROUPS[i % 3]
-        occlude = (i // 3) % 2 == 1 and rng.random() < occlusion_share * 2
-        z = float(rng.uniform(5.0, 30.0))
-        place = "side" if occlude else rng.choice(["side", "side", "curb", "crosswalk", "roadway"])
-        side = 1.0 if (occlude or rng.random() < 0.6) else -1.0
-        ego_x = lay.lane_centres[0] if occlude else float(rng.choice(lay.lane_centres))
-        if place == "crosswalk":
-            py = float(rng.uniform(lay.crossing_y[0] + 0.3, lay.crossing_y[1] - 0.3))
-            px = cx0 + float(rng.uniform(-lay.curb_x + 0.5, lay.curb_x - 0.5))
-        else:
-            py = float(rng.uniform(cy0 - 70.0, lay.crossing_y[0] - 1.0))
-            if place == "curb":
-                off = float(rng.uniform(lay.curb_x + 0.1, lay.curb_x + 0.7))
-            elif place == "roadway":
-                off = float(rng.uniform(lay.curb_x * 0.45, lay.curb_x - 0.4))
-            else:
-                off = float(rng.uniform(lay.curb_x + 0.9, lay.sidewalk_outer_x - 0.3))
-            px = cx0 + side * off
-        cam_y = py - z
-        ego = VehicleView("ego", "ego", ego_x, cam_y + CAMERA_BEHIND_BUMPER, 0.0, length=EGO_LENGTH)
-        cam = PinholeCamera.from_ego(ego)
-        lo, hi = HEIGHT_RANGES[age]
-        height = float(rng.uniform(lo, hi))
-        slo, shi = SHOULDER_RANGES[age]
-        senior = age == "senior"
-        to_path = 270.0 if px > cam.x else 90.0
-        body_kind = rng.choice(["facing", "parallel", "away"])
-        body = {"facing": to_path, "parallel": float(rng.choice([0.0, 180.0])), "away": (to_path + 180) % 360}[
-            body_kind] + float(rng.normal(0, 12))
-        to_cam = math.degrees(math.atan2(cam.x - px, cam.y - py)) % 360
-        gaze_kind = rng.choice(["vehicle", "roadway", "away", "body"])
-        gaze = {"vehicle": to_cam, "roadway": to_path, "away": (to_path + 180) % 360, "body": body}[gaze_kind]
-        gaze += float(rng.normal(0, 10))
-        cues = VisualCues(body % 360, gaze % 360, "walking" if rng.random() < 0.5 else "standing",
-                          "raised_hand" if rng.random() < 0.2 else "none", bool(rng.random() < 0.2))
-        ped = PedestrianView(f"ped{i}", px, py, height, float(rng.uniform(slo, shi)), age, cues,
-                             walk_phase=float(rng.uniform(0, 2 * math.pi)),
-                             stooped=senior and rng.random() < 0.5, cane=senior and rng.random() < 0.4)
-        vehicles: tuple[VehicleView, ...] = ()
-        if occlude:
-            car_x = cx0 + side * lay.lane_centres[1]
-            zc = z * (car_x - cam.x) / (px - cam.x) + float(rng.uniform(-3.0, 2.0))
-            centre_y = cam.y + zc
-            vehicles = (VehicleView("parked0", "parked", car_x, centre_y + EGO_LENGTH / 2, 0.0,
-                                    height=float(rng.uniform(1.2, 1.5)), color=(60, 60, 170)),)
-        if rng.random() < 0.3:  # oncoming traffic as a distractor
-            vehicles += (VehicleView("onc", "vehicle", cx0 - lay.lane_centres[1], py + float(rng.uniform(5, 40)),
-                                     180.0, color=(200, 200, 200)),)
-        snap = SceneSnapshot(0.0, ego, vehicles, (ped,))
-        img = render_front(geo, snap, cam)
+        sc = make_scene(geo, i, seed, occlusion_share, lay)
+        ped, cam, ego = sc.pedestrian, sc.camera, sc.snapshot.ego
+        img = render_front(geo, sc.snapshot, cam)
         visible = 1.0
-        if occlude:
+        if sc.occluder:
             full = _figure_pixels(geo, cam, SceneSnapshot(0.0, ego, (), (ped,)))
-            visible = _figure_pixels(geo, cam, snap) / full if full else 0.0
-        truth = {"age": age, "height_m": height, "posture": cues.posture,
+            visible = _figure_pixels(geo, cam, sc.snapshot) / full if full else 0.0
+        cues = ped.cues
+        truth = {"age": ped.age_group, "height_m": ped.height_m, "posture": cues.posture,
                  "gesture": "raised hand" if cues.gesture == "raised_hand" else "none",
                  "distraction": "phone" if cues.phone else "none",
-                 "proximity": classify_ground(geo, px, py), "occluded": visible < OCCLUDED_BELOW,
+                 "proximity": classify_ground(geo, ped.x, ped.y), "occluded": visible < OCCLUDED_BELOW,
                  "visible_share": round(visible, 3), "visible": visible >= HIDDEN_BELOW,
-                 "occluder": bool(occlude), "stooped": ped.stooped, "cane": ped.cane}
+                 "occluder": sc.occluder, "stooped": ped.stooped, "cane": ped.cane}
         truth.update(_truth_cues(cam, ped))
         yield EvalFrame(img, truth)
 

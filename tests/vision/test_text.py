@@ -1,0 +1,59 @@
+from __future__ import annotations
+
+from vpi_sumo.records import PedestrianObservation
+from vpi_sumo.vision.text import format_description, location_phrase, parse_description
+
+EXAMPLE = """Pedestrians: 1
+Location: right side of the road ahead, 12.3 m ahead, 2.1 m right of the vehicle's path
+Proximity: at the curb next to the crosswalk
+Orientation: facing the roadway
+Gaze: toward the vehicle
+Posture: standing
+Gesture: raised hand
+Distractions: phone in hand
+Occlusion: partly hidden behind a parked vehicle
+Demographic: Child"""
+
+
+def obs(**kw) -> PedestrianObservation:
+    base = dict(location=location_phrase(12.3, 2.1), distance_m=12.3, lateral_m=2.1,
+                proximity="at the curb next to the crosswalk", orientation="facing the roadway",
+                gaze="toward the vehicle", posture="standing", gesture="raised hand", distraction="phone",
+                occluded=True, demographic="child")
+    base.update(kw)
+    return PedestrianObservation(**base)
+
+
+def test_exact_contract_text() -> None:
+    assert format_description([obs()]) == EXAMPLE
+    assert format_description([]) == "Pedestrians: 0"
+
+
+def test_several_pedestrians_are_numbered_blocks_and_round_trip() -> None:
+    text = format_description([obs(), obs(location=location_phrase(20.0, -4.0), demographic="senior",
+                                          occluded=False, distraction="none", gesture="none")])
+    lines = text.splitlines()
+    assert lines[0] == "Pedestrians: 2" and lines[1] == "Pedestrian 1:" and lines[11] == "Pedestrian 2:"
+    d = parse_description(text)
+    assert d.pedestrian_count == 2 and d.demographic == "child"
+    second = d.pedestrians[1]
+    assert (second.distance_m, second.lateral_m, second.demographic) == (20.0, -4.0, "senior")
+    assert not second.occluded and second.distraction == "none" and second.gesture == "none"
+
+
+def test_parse_the_exact_format() -> None:
+    p = parse_description(EXAMPLE).pedestrians[0]
+    assert (p.distance_m, p.lateral_m) == (12.3, 2.1)
+    assert (p.proximity, p.orientation, p.gaze, p.posture) == (
+        "at the curb", "facing the roadway", "toward the vehicle", "standing")
+    assert (p.gesture, p.distraction, p.occluded, p.demographic) == ("raised hand", "phone", True, "child")
+
+
+def test_free_text_is_read_by_keywords_and_gaps_stay_unknown() -> None:
+    d = parse_description("- **Pedestrians**: 1\n- **Posture**: Walking briskly\n- **Age**: elderly woman")
+    p = d.pedestrians[0]
+    assert p.posture == "walking" and d.demographic == "senior"
+    assert p.gaze == "" and p.orientation == "" and p.distance_m is None
+    assert parse_description("Pedestrians: 0").pedestrian_count == 0
+    assert parse_description("The street is empty and wet.").pedestrian_count == 0
+    assert parse_description("").pedestrian_count == 0

@@ -1,0 +1,104 @@
+"""Sub-commands of the vision layer: ``describe``, ``vision-eval`` and ``bench-vision``."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import Any
+
+import tomllib
+
+from vpi_sumo.errors import InputError, ModelCallError
+from vpi_sumo.registry import DESCRIBERS, load_class, merged_config
+
+DEFAULT_NET = Path("networks/town_zebra.net.xml")
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    p = subparsers.add_parser("describe", help="print the structured description of an image")
+    p.add_argument("image", type=Path, help="PNG or JPEG (the built-in describer needs a 1280x720 front frame)")
+    p.add_argument("--config", type=Path, default=None,
+                   help="experiment TOML; its [servers.vision] table configures the openai describer")
+    p.add_argument("--describer", choices=sorted(DESCRIBERS), default="builtin")
+    p.set_defaults(func=_describe)
+
+    p = subparsers.add_parser("vision-eval", help="measure the built-in describer against ground truth")
+    p.add_argument("--frames", type=int, default=300)
+    p.add_argument("--out", type=Path, default=Path("results/vision_eval"))
+    p.add_argument("--net", type=Path, default=DEFAULT_NET)
+    p.add_argument("--seed", type=int, default=0)
+    p.set_defaults(func=_vision_eval)
+
+    p = subparsers.add_parser("bench-vision", help="median render and describe time per front frame")
+    p.add_argument("--frames", type=int, default=100)
+    p.add_argument("--net", type=Path, default=DEFAULT_NET)
+    p.set_defaults(func=_bench)
+
+
+def vision_server_config(path: Path | None) -> dict[str, Any]:
+    """The ``[servers.vision]`` table of an experiment config ({} without a file or table)."""
+    if path is None:
+        return {}
+    if not path.is_file():
+        raise InputError(f"{path}: config file not found")
+    try:
+        raw = tomllib.loads(path.read_text())
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise InputError(f"{path}: not valid TOML ({exc})") from None
+    table = raw.get("servers", {}).get("vision", {})
+    if not isinstance(table, dict):
+        raise InputError(f"{path}: servers.vision must be a table")
+    return table
+
+
+def _describe(args: argparse.Namespace) -> int:
+    from vpi_sumo.vision.images import read_image
+
+    image = read_image(args.image)
+    cls = load_class(DESCRIBERS, "describer", args.describer)
+    overrides = vision_server_config(args.config) if args.describer != "builtin" else {}
+    describer = cls(merged_config(cls, overrides, "servers.vision"))
+    try:
+        desc = describer.describe(image)
+    except ModelCallError as exc:
+        print(f"vpi-sumo: vision model call failed ({exc.kind}): {exc}", file=sys.stderr)
+        return 1
+    finally:
+        describer.close()
+    print(desc.text)
+    return 0
+
+
+def _positive(n: int, name: str, minimum: int = 1) -> None:
+    if n < minimum:
+        raise InputError(f"--{name}: must be at least {minimum}, got {n}")
+
+
+def _vision_eval(args: argparse.Namespace) -> int:
+    from vpi_sumo.render.geometry import load_geometry
+    from vpi_sumo.vision.builtin import BuiltinDescriber
+    from vpi_sumo.vision.evaluation import evaluate, write_report
+
+    _positive(args.frames, "frames", 3)
+    geo = load_geometry(args.net)
+    df = evaluate(BuiltinDescriber(BuiltinDescriber.default_config()), geo, args.frames, args.seed)
+    print(write_report(df, args.out))
+    print(f"tables written to {args.out}/")
+    return 0
+
+
+def _bench(args: argparse.Namespace) -> int:
+    from vpi_sumo.render.geometry import load_geometry
+    from vpi_sumo.vision.bench import DESCRIBE_TARGET_MS, RENDER_TARGET_MS, bench_vision
+
+    _positive(args.frames, "frames", 1)
+    r = bench_vision(load_geometry(args.net), args.frames)
+    print(f"frames: {int(r['frames'])} (1280x720 front camera, {args.net})")
+    print(f"render   median {r['render_ms']:6.2f} ms  p90 {r['render_p90_ms']:6.2f} ms  "
+          f"target <= {RENDER_TARGET_MS:.0f} ms  {'ok' if r['render_ms'] <= RENDER_TARGET_MS else 'MISSED'}")
+    print(f"describe median {r['describe_ms']:6.2f} ms  p90 {r['describe_p90_ms']:6.2f} ms  "
+          f"target <= {DESCRIBE_TARGET_MS:.0f} ms  {'ok' if r['describe_ms'] <= DESCRIBE_TARGET_MS else 'MISSED'}")
+    print(f"reference: PNG encode of the same frame median {r['png_ms']:.2f} ms "
+          f"(render = {r['render_over_png']:.2f}x, describe = {r['describe_over_png']:.2f}x)")
+    return 0
