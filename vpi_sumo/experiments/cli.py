@@ -33,6 +33,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--out", type=Path, required=True, help="folder")
     p.set_defaults(func=cmd_sumocfg)
 
+    p = subparsers.add_parser("watch", help="run one closed-loop episode live in sumo-gui (needs a display)")
+    p.add_argument("config", type=Path)
+    p.add_argument("--scenario", required=True, help="scenario id")
+    p.add_argument("--method", help="method (default: the config's first)")
+    p.add_argument("--binary", default="sumo-gui", help="SUMO binary driven over TraCI (default sumo-gui)")
+    p.set_defaults(func=cmd_watch)
+
     p = subparsers.add_parser("bench", help="speed benchmark: SUMO alone vs the full closed loop")
     p.add_argument("--episodes", type=int, default=200)
     p.add_argument("--workers", type=int, default=2)
@@ -92,6 +99,15 @@ def cmd_sumocfg(args: argparse.Namespace) -> int:
     config = load_config(args.config)
     path = export_sumocfg(config, args.scenario, args.method, args.out)
     print(f"wrote {path}\nwatch it:  sumo-gui -c {path}")
+    return 0
+
+
+def cmd_watch(args: argparse.Namespace) -> int:
+    from vpi_sumo.experiments.config import load_config  # noqa: PLC0415
+    from vpi_sumo.experiments.export import watch  # noqa: PLC0415
+
+    row = watch(load_config(args.config), args.scenario, args.method, binary=args.binary)
+    print({k: row[k] for k in ("scenario_id", "method", "pred_intent", "min_ttc_s", "collision") if k in row})
     return 0
 
 

@@ -48,17 +48,24 @@ WALK_ALONG_LEAD_M = 10.0  # a walk_along pedestrian starts this far up the sidew
 
 
 class SumoSession:
-    """One simulation per process: `start` the first time, `load` afterwards (~5 ms)."""
+    """One simulation per process: `start` the first time, `load` afterwards (~5 ms).
 
-    def __init__(self, module: ModuleType | None = None) -> None:
+    ``module`` is libsumo (default, in-process) or traci (a socket to a ``binary`` such as ``sumo-gui``, to
+    watch an episode); both have the same API.
+    """
+
+    def __init__(self, module: ModuleType | None = None, binary: str | None = None) -> None:
         if module is None:
             import libsumo as module  # noqa: PLC0415
         self.sim = module
+        self.binary = _find_binary(binary) if binary else None
         self._started = False
         # libsumo 1.28 crashes in load() when a person.moveToXY is still pending (not yet stepped)
         self.pending_move = False
 
     def open(self, args: list[str]) -> None:
+        if self.binary:
+            args = [self.binary, *args[1:]]
         if self._started:
             if self.pending_move:
                 self.sim.simulationStep()
@@ -74,6 +81,24 @@ class SumoSession:
                 self.sim.close()
             finally:
                 self._started = False
+
+
+def _find_binary(name: str) -> str:
+    """A SUMO binary by name: on PATH, else inside the eclipse-sumo wheel (no SUMO_HOME set-up needed)."""
+    import shutil  # noqa: PLC0415
+
+    found = shutil.which(name)
+    if found:
+        return found
+    try:
+        import sumo  # noqa: PLC0415
+
+        candidate = Path(sumo.SUMO_HOME) / "bin" / name
+        if candidate.exists():
+            return str(candidate)
+    except ImportError:
+        pass
+    raise InputError(f"SUMO binary '{name}' not found (install eclipse-sumo)")
 
 
 @dataclass(frozen=True)
