@@ -222,15 +222,20 @@ class ReasoningClient:
             # cached before the content checks: at temperature 0 a truncated or empty answer is what this
             # prompt gives, and a rerun should reproduce it without a model call
             self._cache_write(key, {"response": data, "latency_s": latency})
+        result = ChatResult(content=content, reasoning=reasoning, finish_reason=finish,
+                            model=str(data.get("model") or self.model), usage=usage, latency_s=latency,
+                            cached=from_cache, attempts=attempts)
+        error = None
         if finish == "length":
-            raise ModelCallError(f"answer truncated (finish_reason=length, max_tokens={self.cfg['max_tokens']});"
-                                 " raise max_tokens for a thinking model", kind="truncated")
-        if not content.strip():
-            raise ModelCallError("empty answer content" + (" (only reasoning returned)" if reasoning else ""),
-                                 kind="empty")
-        return ChatResult(content=content, reasoning=reasoning, finish_reason=finish,
-                          model=str(data.get("model") or self.model), usage=usage, latency_s=latency,
-                          cached=from_cache, attempts=attempts)
+            error = ModelCallError(f"answer truncated (finish_reason=length, max_tokens={self.cfg['max_tokens']});"
+                                   " raise max_tokens for a thinking model", kind="truncated")
+        elif not content.strip():
+            error = ModelCallError("empty answer content" + (" (only reasoning returned)" if reasoning else ""),
+                                   kind="empty")
+        if error is not None:
+            error.result = result  # type: ignore[attr-defined]  # what did arrive, for the decision log
+            raise error
+        return result
 
     # -- on-disk cache: one JSON file per key, written atomically so parallel workers never see half a file
     def _cache_path(self, key: str) -> Path | None:

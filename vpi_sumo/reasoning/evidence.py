@@ -231,7 +231,7 @@ def visual_analysis(vis: VisualEvidence | None) -> str:
     if vis.occluded:
         parts.append("partly occluded")
     if vis.demographic:
-        parts.append(f"appears to be a {vis.demographic}")
+        parts.append(f"appears to be {'an' if vis.demographic == 'adult' else 'a'} {vis.demographic}")
     if not parts:
         return "The description gives no usable cue about the target pedestrian."
     text = "; ".join(parts)

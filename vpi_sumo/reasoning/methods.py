@@ -183,7 +183,13 @@ class MethodReasoner(Reasoner):
             result = self.client.complete(messages)
         except ModelCallError as exc:
             extras.update(error_kind=exc.kind)
-            return Decision.conservative(f"model call failed ({exc.kind}): {exc}"), None
+            got = getattr(exc, "result", None)  # an answer arrived but is unusable (truncated, empty)
+            if got is None:
+                return Decision.conservative(f"model call failed ({exc.kind}): {exc}"), None
+            extras.update(reasoning_text=got.reasoning, usage=got.usage, cached=got.cached, attempts=got.attempts,
+                          finish_reason=got.finish_reason, model=got.model)
+            return Decision.conservative(f"model call failed ({exc.kind}): {exc}", raw_text=got.content,
+                                         latency_s=got.latency_s), None
         extras.update(reasoning_text=result.reasoning, usage=result.usage, cached=result.cached,
                       attempts=result.attempts, finish_reason=result.finish_reason, model=result.model)
         parsed = parse_answer(result.content, result.reasoning,
