@@ -18,6 +18,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "vpi_sumo.reasoning.cli",
     "vpi_sumo.baselines.cli",
     "vpi_sumo.evaluation.cli",
+    "vpi_sumo.experiments.reproduce",
 )
 
 
