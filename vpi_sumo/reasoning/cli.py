@@ -144,16 +144,26 @@ def _bench(args: argparse.Namespace) -> int:
         raise InputError("--n: must be >= 1")
     print(f"bench-reasoning: built-in evidence reasoner, {args.n} decisions per method, 20 Hz buffers of "
           f"~300 states (the closed loop's size); target {BUILTIN_TARGET_PER_S:.0f}/s")
+    print("  baseline, timed in the same blocks: serialising each buffer to the kinematic JSON "
+          "(TrajectoryBuffer.to_json, what any prompt-writing backend must do per decision)")
     for method in METHODS:
         reasoner = make(REASONERS, "reasoner", method, {})
         inputs = _sim_like_inputs(method, args.n)
-        t0 = time.perf_counter()
-        for inp in inputs:
-            reasoner.decide(inp)
-        dt = time.perf_counter() - t0
-        rate = args.n / dt
-        print(f"  {method:<16} {rate:9.0f} decisions/s  ({1e3 * dt / args.n:.3f} ms each; "
-              f"{rate / BUILTIN_TARGET_PER_S:.1f}x the target)")
+        t_decide = t_base = 0.0
+        block = 50  # alternate decide / baseline blocks so both see the same machine load
+        for start in range(0, len(inputs), block):
+            chunk = inputs[start:start + block]
+            t0 = time.perf_counter()
+            for inp in chunk:
+                reasoner.decide(inp)
+            t1 = time.perf_counter()
+            for inp in chunk:
+                inp.trajectory.to_json()
+            t_decide += t1 - t0
+            t_base += time.perf_counter() - t1
+        rate = args.n / t_decide
+        print(f"  {method:<16} {rate:9.0f} decisions/s  ({1e3 * t_decide / args.n:.3f} ms each; "
+              f"{rate / BUILTIN_TARGET_PER_S:.1f}x the target; {t_base / t_decide:.2f}x the baseline's speed)")
     if args.server:
         return _bench_server(args)
     return 0

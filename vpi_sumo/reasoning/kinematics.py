@@ -15,7 +15,7 @@ Everything here is pure: no SUMO, no I/O.
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass, fields
 from operator import attrgetter
 from typing import Any
 
@@ -60,7 +60,7 @@ class KinematicEvidence:
         return self.toward_vehicle_speed
 
     def to_json(self) -> dict[str, Any]:
-        out = asdict(self)
+        out = {f.name: getattr(self, f.name) for f in fields(self)}  # flat: cheaper than asdict
         for key, value in out.items():
             if isinstance(value, float):
                 out[key] = round(value, 3)
@@ -170,21 +170,25 @@ def kinematic_evidence(data: dict[str, Any] | TrajectoryBuffer, *, window_s: flo
     # direction consistency over the recent 2 s: mean resultant length of half-window step directions
     i_dir = _index_before(t, last, 2.0)
     half = max(1, step // 2)
-    dirs = []
-    for i in range(i_dir, last - half + 1, half):
-        d = ped[i + half] - ped[i]
-        n = float(np.hypot(*d))
-        if n / max(t[i + half] - t[i], 1e-9) >= STANDING_SPEED:
-            dirs.append(d / n)
-    consistency = float(np.hypot(*np.mean(dirs, axis=0))) if len(dirs) >= 2 else (1.0 if dirs else 0.0)
+    idx = np.arange(i_dir, last - half + 1, half)
+    consistency = 0.0
+    if len(idx):
+        d = ped[idx + half] - ped[idx]
+        n = np.hypot(d[:, 0], d[:, 1])
+        moving = n / np.maximum(t[idx + half] - t[idx], 1e-9) >= STANDING_SPEED
+        if moving.sum() >= 2:
+            unit = d[moving] / n[moving][:, None]
+            consistency = float(np.hypot(*unit.mean(axis=0)))
+        elif moving.any():
+            consistency = 1.0
 
-    slow = 0
-    total = 0
-    for i in range(i_dir, last):
-        total += 1
-        if float(np.hypot(*(ped[i + 1] - ped[i]))) / max(t[i + 1] - t[i], 1e-9) < STANDING_SPEED:
-            slow += 1
-    standing_fraction = slow / total if total else 1.0
+    # hesitation: share of the recent 2 s spent below walking speed, frame by frame
+    if last > i_dir:
+        dd = np.diff(ped[i_dir:last + 1], axis=0)
+        speeds_now = np.hypot(dd[:, 0], dd[:, 1]) / np.maximum(np.diff(t[i_dir:last + 1]), 1e-9)
+        standing_fraction = float(np.mean(speeds_now < STANDING_SPEED))
+    else:
+        standing_fraction = 1.0
 
     return KinematicEvidence(
         duration_s=float(t[last] - t[0]),

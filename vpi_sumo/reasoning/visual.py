@@ -9,7 +9,7 @@ Pure functions, no I/O.
 from __future__ import annotations
 
 import re
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass, fields
 from functools import lru_cache
 from typing import Any
 
@@ -38,7 +38,7 @@ class VisualEvidence:
                                            self.gesture, self.distraction))
 
     def to_json(self) -> dict[str, Any]:
-        return asdict(self)
+        return {f.name: getattr(self, f.name) for f in fields(self)}
 
 
 def _field(block: str, *keys: str) -> str | None:
