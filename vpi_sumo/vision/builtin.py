@@ -67,7 +67,7 @@ class BuiltinDescriber(VisionDescriber):
             "grey_hair_share": 0.3,
             "curb_m": 0.8,
             "crosswalk_near_m": 2.5,
-            "walk_stride_ratio": 0.12,
+            "walk_stride_ratio": 0.17,
             # share of sampled pixels that must be scene palette colours: below it the image is not a frame
             # of the synthetic camera (e.g. a real photo) and the describer refuses rather than guess
             "min_palette_share": 0.4,
@@ -246,6 +246,7 @@ class BuiltinDescriber(VisionDescriber):
         t_pack = pack[torso_rows]
         n_shirt = int(t_shirt.sum())
         n_pack = int(t_pack.sum())
+        side_on = False
         if n_shirt + n_pack >= 3:
             ty, tx = np.nonzero(t_shirt | t_pack)
             half_w = max(1.0, (tx.max() - tx.min() + 1) / 2.0)
@@ -259,8 +260,10 @@ class BuiltinDescriber(VisionDescriber):
             t = math.sqrt(max(0.0, 1 - s * s)) * (1.0 if share < 0.12 else -1.0)
             b = (s * r[0] + t * e[0], s * r[1] + t * e[1])
             orientation = orientation_class(b, to_path)
+            side_on = abs(s) > 0.6
         else:
             orientation = "parallel to the roadway"
+            side_on = False
 
         # posture: legs spread into an inverted V when walking (seen side-on), or one foot lands lower than the
         # other (seen head-on, the nearer foot is lower in the image); parallel legs read as standing
@@ -282,7 +285,9 @@ class BuiltinDescriber(VisionDescriber):
             left = [lw for c, lw in zip(cols, lowest, strict=True) if c < mid]
             right = [lw for c, lw in zip(cols, lowest, strict=True) if c > mid]
             step = abs(max(left) - max(right)) if left and right else 0
-            if spread >= float(self.config["walk_stride_ratio"]) or step >= max(2.0, 0.035 * fig_h_px):
+            # seen side-on, standing feet are apart in depth too, so the step only counts head-on
+            stepped = not side_on and step >= max(2.0, 0.02 * fig_h_px)
+            if spread >= float(self.config["walk_stride_ratio"]) or stepped:
                 posture = "walking"
 
         # raised hand: sleeve or hand clearly above the top of the head

@@ -221,8 +221,11 @@ def accuracy_table(df: pd.DataFrame) -> pd.DataFrame:
     """Accuracy per attribute and stratum (rows: strata; a missed pedestrian counts as wrong)."""
     s = stratum(df)
     out = {}
-    for name in ("unoccluded <= 20 m", "unoccluded 20-30 m", "occluded"):
-        sub = df[s == name]
+    groups = {"unoccluded <= 20 m": s == "unoccluded <= 20 m", "unoccluded 20-30 m": s == "unoccluded 20-30 m",
+              "occluded": s == "occluded",
+              "occluded, >= 5 % visible": (s == "occluded") & df["true_visible"].astype(bool)}
+    for name, mask in groups.items():
+        sub = df[mask]
         rec = {"frames": len(sub), "detected": sub["detected"].mean() if len(sub) else float("nan")}
         for a in ATTRIBUTES:
             rec[a] = (sub[f"true_{a}"] == sub[f"pred_{a}"]).mean() if len(sub) else float("nan")
@@ -244,7 +247,8 @@ def _md(table: pd.DataFrame, floatfmt: str = "{:.2f}") -> str:
     lines = ["| " + " | ".join([table.index.name or ""] + cols) + " |",
              "|" + "---|" * (len(cols) + 1)]
     for idx, row in table.iterrows():
-        cells = [floatfmt.format(v) if isinstance(v, float) else str(v) for v in row.tolist()]
+        cells = [str(int(v)) if col == "frames" else floatfmt.format(v) if isinstance(v, float) else str(v)
+                 for col, v in zip(cols, row.tolist(), strict=True)]
         lines.append("| " + " | ".join([str(idx)] + cells) + " |")
     return "\n".join(lines)
 
