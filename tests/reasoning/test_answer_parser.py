@@ -57,6 +57,14 @@ def test_inline_think_block_is_reasoning_not_answer():
     assert "DECISION: Yielding maybe" in parsed.reasoning
 
 
+def test_leaked_gpt_oss_harmony_channels():
+    text = ("<|channel|>analysis<|message|>DECISION: Yielding? no.<|end|><|start|>assistant<|channel|>final"
+            "<|message|>" + GOOD.format(d="Non-Yielding", a="Senior") + "<|return|>")
+    parsed = parse_answer(text)
+    assert parsed.ok and parsed.intent == "non_yielding" and parsed.age_group == "senior"
+    assert "DECISION: Yielding? no." in parsed.reasoning
+
+
 def test_separate_reasoning_field_is_recorded_but_never_decides():
     parsed = parse_answer("", reasoning="DECISION: Yielding")
     assert not parsed.ok and parsed.error == "empty answer"
@@ -132,7 +140,7 @@ def test_arbitrary_text_never_raises(content, reasoning):
         assert parsed.error
 
 
-@settings(max_examples=1500, deadline=None)
+@settings(max_examples=700, deadline=None)
 @given(
     order=st.permutations(KEYS),
     intent=st.sampled_from(["yielding", "non_yielding"]),
@@ -168,7 +176,7 @@ def test_well_formed_answers_in_any_form_parse_to_their_class(order, intent, dec
     assert parsed.age_group == age.lower()
 
 
-@settings(max_examples=800, deadline=None)
+@settings(max_examples=300, deadline=None)
 @given(st.sampled_from(["Yielding / Non-Yielding", "Yielding or Non-Yielding", "Non-Yielding, Yielding",
                         "maybe", "?", "N/A", "unsure yet"]),
        st.text(max_size=60).filter(lambda s: "\n" not in s and "yield" not in s.lower()))

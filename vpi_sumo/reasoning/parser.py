@@ -122,6 +122,11 @@ def parse_answer(content: str | None, reasoning: str | None = None, *,
     for m in _THINK.finditer(text):
         thinking.append(m.group(2).strip())
     text = _THINK.sub("", text)
+    # gpt-oss served without a reasoning parser leaks its harmony channels into the content
+    if "<|channel|>final<|message|>" in text:
+        analysis, _, text = text.rpartition("<|channel|>final<|message|>")
+        thinking.append(re.sub(r"<\|[a-z_]+\|>", " ", analysis).strip())
+        text = re.sub(r"<\|(end|return|call)\|>.*$", "", text, flags=re.S)
     think_text = "\n\n".join(t for t in thinking if t)
     text = _strip_markup(text).strip()
     if not text:
