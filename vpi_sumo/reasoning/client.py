@@ -116,23 +116,32 @@ def extract_ollama(body: dict[str, Any]) -> tuple[str, str, str, dict[str, int]]
     return _text(msg.get("content")), _text(msg.get("thinking")), str(body.get("done_reason") or ""), usage
 
 
+def check_server_config(server: dict[str, Any], where: str = "servers.reasoning") -> dict[str, Any]:
+    """The defaults merged with ``server``, validated: an unknown key or a bad value is an InputError naming
+    ``where.key``. Cheap and side-effect free, so a config loader can call it before any simulation."""
+    cfg = default_server_config()
+    for key, value in server.items():
+        if key not in cfg:
+            raise InputError(f"{where}.{key}: unknown key (known: {', '.join(sorted(cfg))})")
+        cfg[key] = value
+    if cfg["api"] not in ("openai", "ollama"):
+        raise InputError(f"{where}.api: must be 'openai' or 'ollama', got {cfg['api']!r}")
+    if not str(cfg["base_url"]).startswith(("http://", "https://")):
+        raise InputError(f"{where}.base_url: not an http(s) URL: {cfg['base_url']!r}")
+    for key in ("timeout_s", "max_tokens", "retries", "max_concurrency", "backoff_s"):
+        if isinstance(cfg[key], bool) or not isinstance(cfg[key], (int, float)) or cfg[key] < 0:
+            raise InputError(f"{where}.{key}: must be a non-negative number, got {cfg[key]!r}")
+    if not isinstance(cfg["extra_body"], dict):
+        raise InputError(f"{where}.extra_body: must be a table")
+    return cfg
+
+
 class ReasoningClient:
     """One server endpoint. ``complete(messages)`` returns a usable ChatResult or raises ModelCallError."""
 
     def __init__(self, server: dict[str, Any], *, transport: httpx.BaseTransport | None = None,
                  sleep: Any = time.sleep) -> None:
-        cfg = default_server_config()
-        for key, value in server.items():
-            if key not in cfg:
-                raise InputError(f"servers.reasoning.{key}: unknown key (known: {', '.join(sorted(cfg))})")
-            cfg[key] = value
-        if cfg["api"] not in ("openai", "ollama"):
-            raise InputError(f"servers.reasoning.api: must be 'openai' or 'ollama', got {cfg['api']!r}")
-        if not str(cfg["base_url"]).startswith(("http://", "https://")):
-            raise InputError(f"servers.reasoning.base_url: not an http(s) URL: {cfg['base_url']!r}")
-        for key in ("timeout_s", "max_tokens", "retries", "max_concurrency"):
-            if not isinstance(cfg[key], (int, float)) or cfg[key] < 0:
-                raise InputError(f"servers.reasoning.{key}: must be a non-negative number, got {cfg[key]!r}")
+        cfg = check_server_config(server)
         self.cfg = cfg
         self._sleep = sleep
         headers = {"Content-Type": "application/json"}

@@ -28,7 +28,7 @@ from vpi_sumo.errors import InputError, ModelCallError
 from vpi_sumo.reasoning import evidence as ev_mod
 from vpi_sumo.reasoning.age import check_age_source, resolve_age
 from vpi_sumo.reasoning.base import Reasoner, ReasonerInput
-from vpi_sumo.reasoning.client import ReasoningClient, default_server_config
+from vpi_sumo.reasoning.client import ReasoningClient, check_server_config, default_server_config
 from vpi_sumo.reasoning.exemplars import Exemplar, load_exemplars
 from vpi_sumo.reasoning.kinematics import kinematic_evidence
 from vpi_sumo.reasoning.parser import parse_answer
@@ -99,6 +99,7 @@ class MethodReasoner(Reasoner):
                 self.calibration, self.exemplars, weight=float(config["calibration_weight"]),
                 use_visual=self.use_visual, window_s=float(config["window_s"]))
         self.client: ReasoningClient | None = None
+        check_server_config(dict(config.get("server") or {}))  # a bad server table fails here, for any backend
         if backend == "openai":
             server = dict(config.get("server") or {})
             self.client = ReasoningClient(server)
