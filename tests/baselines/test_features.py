@@ -181,6 +181,22 @@ def test_velocity_statistics_skip_the_first_state():
     assert f["ped_speed_min"] == pytest.approx(1.0) and f["ped_speed_std"] == pytest.approx(0.0, abs=1e-12)
 
 
+def test_a_placement_jump_cuts_the_track():
+    b = straight_buffer(30, ped_v=(0.0, -1.0))
+    # the first state has the pedestrian at its spawn point 140 m away; the second is its real start
+    s0, s1 = b.states[0], b.states[1]
+    spawn = StateVector(s0.t, s0.veh_x, s0.veh_y, s0.veh_vx, s0.veh_vy, 180.0, 3.0, 0.0, 0.0, 180.0)
+    jump = StateVector(s1.t, s1.veh_x, s1.veh_y, s1.veh_vx, s1.veh_vy, s1.ped_x, s1.ped_y,
+                       (s1.ped_x - 180.0) / DT, (s1.ped_y - 3.0) / DT, s1.distance)
+    glitched = TrajectoryBuffer(DT, (spawn, jump, *b.states[2:]))
+    start = StateVector(s1.t, s1.veh_x, s1.veh_y, s1.veh_vx, s1.veh_vy, s1.ped_x, s1.ped_y, 0.0, 0.0,
+                        s1.distance)
+    clean = TrajectoryBuffer(DT, (start, *b.states[2:]))  # the track from its real start, no velocity yet
+    np.testing.assert_allclose(aggregate_features(glitched), aggregate_features(clean), atol=1e-12)
+    np.testing.assert_allclose(sequence_features(glitched), sequence_features(clean), atol=1e-12)
+    assert agg(glitched)["ped_speed_max"] == pytest.approx(1.0)
+
+
 def test_single_state_buffer_has_finite_features():
     b = straight_buffer(1)
     assert np.all(np.isfinite(aggregate_features(b)))

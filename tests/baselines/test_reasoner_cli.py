@@ -67,6 +67,20 @@ def test_train_and_save_writes_models_and_metrics(trained_dir):
     assert "BiLSTM" in table and "CAPformer" in table
 
 
+def test_read_split_returns_the_recorded_ids(trained_dir, tmp_path):
+    from vpi_sumo.baselines.train import read_split
+
+    out, metrics, _, _ = trained_dir
+    for where in (out, out / "models"):
+        split = read_split(where)
+        assert split == {"train": metrics["split"]["train"], "test": metrics["split"]["test"]}
+    with pytest.raises(InputError, match="metrics.json: not found"):
+        read_split(tmp_path)
+    (tmp_path / "metrics.json").write_text("{}")
+    with pytest.raises(InputError, match="no split record"):
+        read_split(tmp_path)
+
+
 @pytest.mark.parametrize("name", ["svm", "lstm", "capformer"])
 def test_reasoner_decides_from_the_saved_model(name, trained_dir):
     out, _, _, samples = trained_dir

@@ -9,6 +9,10 @@ Two views of the same buffer (20 Hz states from episode start to the trigger, wo
 - ``sequence_features``: the BiLSTM's and CAPformer's 40 steps x 9 features, sampled every ``sequence_dt``
   seconds back from the trigger. Names in ``SEQUENCE_FEATURES``.
 
+Placement jumps. The simulator may move a pedestrian from its spawn point to its start position after the
+first state; the finite difference then shows an impossible speed. The track is read from the last such
+jump on (see ``buffer_array``).
+
 Frame invariance. A world frame is arbitrary (the same crossing can face north or east, start at any
 network offset), so every directional quantity is expressed in the ego frame: the longitudinal axis is the
 ego's heading taken from its velocity, the lateral axis its normal. Where the ego is (nearly) stopped its
@@ -36,6 +40,8 @@ from vpi_sumo.records import TrajectoryBuffer
 HEADING_MIN_SPEED = 0.1
 #: window (s) before the trigger for the "recent" approach speed
 RECENT_WINDOW_S = 1.0
+#: a finite-difference pedestrian speed above this (m/s) is a placement jump, not walking or running
+PED_JUMP_SPEED = 10.0
 
 AGGREGATE_FEATURES: tuple[str, ...] = (
     "ped_speed_mean",  # mean |v_ped| (m/s)
@@ -69,7 +75,13 @@ SEQUENCE_DT = 0.1
 
 
 def buffer_array(buffer: TrajectoryBuffer) -> np.ndarray:
-    """The buffer as an (N, 10) float array in ``KINEMATIC_FIELDS`` order; InputError if empty or not finite."""
+    """The buffer as an (N, 10) float array in ``KINEMATIC_FIELDS`` order; InputError if empty or not finite.
+
+    A pedestrian that moves faster than ``PED_JUMP_SPEED`` between two states was put there by the
+    simulator (e.g. moved from its spawn point to its start position), so the states before the last such
+    jump do not belong to its track: the array starts at the jump, whose velocity is zeroed like a first
+    state's.
+    """
     if len(buffer) == 0:
         raise InputError("trajectory buffer: no states (the model needs at least one)")
     arr = np.array(
@@ -79,6 +91,10 @@ def buffer_array(buffer: TrajectoryBuffer) -> np.ndarray:
     )
     if not np.all(np.isfinite(arr)):
         raise InputError("trajectory buffer: a state holds a non-finite value")
+    jumps = np.flatnonzero(np.hypot(arr[:, 7], arr[:, 8]) > PED_JUMP_SPEED)
+    if len(jumps):
+        arr = arr[int(jumps[-1]):].copy()
+        arr[0, 7:9] = 0.0
     return arr
 
 

@@ -96,3 +96,20 @@ def train_and_save(samples: Sequence[Labelled], out_dir: Path, names: Sequence[s
     tmp.write_text(json.dumps(metrics, indent=2, sort_keys=True), encoding="utf-8")
     tmp.replace(models_dir / "metrics.json")
     return metrics, format_table(reports, labels)
+
+
+def read_split(model_dir: str | Path) -> dict[str, list[str]]:
+    """The train / test scenario ids that ``train_and_save`` recorded in ``model_dir``'s ``metrics.json``
+    (``model_dir``: the ``models/`` folder or the ``--out`` folder holding it), e.g. to score the supervised
+    methods on the held-out test scenarios only."""
+    base = Path(model_dir)
+    path = base / "metrics.json"
+    if not path.is_file() and (base / "models" / "metrics.json").is_file():
+        path = base / "models" / "metrics.json"
+    try:
+        split = json.loads(path.read_text(encoding="utf-8"))["split"]
+        return {"train": list(split["train"]), "test": list(split["test"])}
+    except FileNotFoundError:
+        raise InputError(f"{path}: not found (written by 'vpi-sumo train CONFIG --out DIR')") from None
+    except (OSError, ValueError, KeyError, TypeError):
+        raise InputError(f"{path}: not a metrics file of 'vpi-sumo train' (no split record)") from None
