@@ -100,17 +100,15 @@ class BuiltinDescriber(VisionDescriber):
     def observe(self, img: np.ndarray) -> list[PedestrianObservation]:
         hsv = cv2.cvtColor(img, cv2.COLOR_BGR2HSV)
         sat_ok = cv2.inRange(hsv, (0, palette.CLOTHING_MIN_SAT, palette.CLOTHING_MIN_VAL), (180, 255, 255))
-        joined = cv2.dilate(sat_ok, np.ones((5, 5), np.uint8))
-        n, _, stats, _ = cv2.connectedComponentsWithStats(joined, connectivity=8)
         out = []
-        for i in range(1, n):
-            x, y, w, h, _ = stats[i]
+        for x, y, w, h in _blobs(cv2.dilate(sat_ok, np.ones((5, 5), np.uint8))):
             area = int(cv2.countNonZero(sat_ok[y:y + h, x:x + w]))
             if area < int(self.config["min_pixels"]) or h < 5:
                 continue
             o = self._figure(img, hsv, sat_ok, _Figure(int(x), int(y), int(x + w), int(y + h)))
             if o is not None:
                 out.append(o)
+        out += self._heads_only(img, [o.bbox for o in out if o.bbox is not None])
         out.sort(key=lambda o: o.distance_m if o.distance_m is not None else 1e9)
         return out
 
@@ -307,6 +305,46 @@ class BuiltinDescriber(VisionDescriber):
             proximity=proximity, demographic=demographic, occluded=occluded, confidence=round(conf, 3),
         )
 
+    # ---- heads above an occluder ---------------------------------------------------------------------------
+    def _heads_only(self, img: np.ndarray, taken: list[tuple[int, int, int, int]]) -> list[PedestrianObservation]:
+        """Pedestrians of whom only the head shows (above a parked car): a hair-and-skin blob outside every
+        figure already found. Distance from the head's size, so everything metric is coarse."""
+        def near(colour: palette.Colour, tol: int) -> np.ndarray:
+            lo = tuple(max(0, c - tol) for c in colour)
+            hi = tuple(min(255, c + tol) for c in colour)
+            return cv2.inRange(img, lo, hi)
+
+        hair_d = near(palette.HAIR_DARK, 14)
+        hair_g = near(palette.HAIR_GREY, 8)
+        head = cv2.bitwise_or(cv2.bitwise_or(hair_d, hair_g), near(palette.SKIN, 14))
+        head = cv2.morphologyEx(head, cv2.MORPH_CLOSE, np.ones((3, 3), np.uint8))  # eyes inside the face
+        out = []
+        for x, y, w, h in _blobs(head):
+            comp = head[y:y + h, x:x + w] > 0
+            area = int(comp.sum())
+            if area < 6 or not (0.5 <= w / h <= 2.0):
+                continue
+            if any(x + w >= bx0 - (bx1 - bx0) // 3 and x <= bx1 + (bx1 - bx0) // 3 and
+                   y + h >= by0 - (by1 - by0) // 3 and y <= by1 for bx0, by0, bx1, by1 in taken):
+                continue
+            grey = int((hair_g[y:y + h, x:x + w][comp] > 0).sum())
+            hair_px = int((hair_d[y:y + h, x:x + w][comp] > 0).sum()) + grey
+            if hair_px < 0.2 * area:  # a hand, not a head
+                continue
+            z = self.f * HEAD_DIAMETER_M / max(w, h)
+            height = self.h + (self.cy - y) * z / self.f
+            lateral = (x + w / 2.0 - self.cx) * z / self.f
+            if grey / max(hair_px, 1) >= float(self.config["grey_hair_share"]):
+                demographic: AgeGroup = "senior"
+            else:
+                demographic = "child" if height < float(self.config["child_max_height_m"]) else "adult"
+            out.append(PedestrianObservation(
+                location=location_phrase(z, lateral), bbox=(x, y, x + w, y + h), distance_m=round(z, 2),
+                lateral_m=round(lateral, 2), height_m=round(height, 2), gesture="none", distraction="none",
+                proximity="unknown", demographic=demographic, occluded=True,
+                confidence=round(float(np.clip(h / 90.0, 0.1, 0.5)) * 0.5, 3)))
+        return out
+
     # ---- proximity from ground colours around the feet ------------------------------------------------------
     def _ground_class(self, img: np.ndarray, z: float, x: float) -> str | None:
         if z <= 0.5:
@@ -349,6 +387,16 @@ class BuiltinDescriber(VisionDescriber):
         if near.get("curb", 0):
             return "at the curb"
         return "in the roadway"
+
+
+def _blobs(mask: np.ndarray) -> list[tuple[int, int, int, int]]:
+    """Bounding boxes (x, y, w, h) of the 8-connected blobs of a mask; the labelling runs only on the
+    rectangle that holds any pixels (most of a frame holds none)."""
+    if not cv2.countNonZero(mask):
+        return []
+    rx, ry, rw, rh = cv2.boundingRect(mask)
+    n, _, stats, _ = cv2.connectedComponentsWithStats(mask[ry:ry + rh, rx:rx + rw], connectivity=8)
+    return [(int(s[0]) + rx, int(s[1]) + ry, int(s[2]), int(s[3])) for s in stats[1:n]]
 
 
 def _scene_colours() -> np.ndarray:
