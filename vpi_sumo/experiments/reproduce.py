@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import argparse
 import datetime as dt
-import importlib
 import json
 import math
 import os
@@ -175,48 +174,10 @@ class StageResult:
     detail: str = ""
 
 
-@dataclass
-class LabelledBuffer:
-    """One Dataset 1 scenario for the supervised protocol (``baselines.protocol.Labelled``)."""
-
-    scenario_id: str
-    intent: str
-    age_group: str
-    ambiguity: str
-    buffer: Any
-
-
-def collect_buffers(config: ExperimentConfig, workers: int = 1) -> list[Any]:
-    """The trajectory buffer at the first trigger of every scenario of ``config``.
-
-    Uses the experiments layer's collector when the installation has one; otherwise runs each scenario
-    in this process with the config's first method (before the first trigger every method drives the same
-    autopilot, so the buffer does not depend on the method).
-    """
-    try:
-        module = importlib.import_module("vpi_sumo.experiments.buffers")
-    except ModuleNotFoundError as exc:
-        if exc.name != "vpi_sumo.experiments.buffers":
-            raise
-    else:
-        return list(module.collect_buffers(config, workers=workers))
-    from vpi_sumo.experiments.episode import EpisodeRunner  # noqa: PLC0415
-
-    runner = EpisodeRunner(config)
-    method = config.methods[0].name
-    out = []
-    try:
-        for sc in config.scenarios:
-            episode = runner.run(sc, method)
-            out.append(LabelledBuffer(sc.id, sc.intent, sc.age_group, sc.ambiguity, episode.buffer))
-    finally:
-        runner.close()
-    return out
-
-
 def train_baselines(plan: Plan, workers: int, log: Callable[[str], None]) -> dict[str, Any]:
     """Train the supervised baselines on Dataset 1's train split into ``DIR/models``; returns metrics.json."""
     from vpi_sumo.baselines.train import check_ready, train_and_save  # noqa: PLC0415
+    from vpi_sumo.experiments.buffers import collect_buffers  # noqa: PLC0415
 
     config = read_paper_config("dataset1", plan.configs_dir, count=plan.counts.get("dataset1"),
                                methods=["rule_based"])
