@@ -196,8 +196,9 @@ def evaluate(describer: VisionDescriber, geo: SceneGeometry, n: int = 300, seed:
         if d.pedestrians:
             p = d.pedestrians[0]
             row.update(pred_age=p.demographic or "unknown", pred_height_m=p.height_m, pred_distance_m=p.distance_m,
-                       pred_lateral_m=p.lateral_m, pred_orientation=p.orientation, pred_gaze=p.gaze,
-                       pred_posture=p.posture, pred_gesture=p.gesture, pred_distraction=p.distraction,
+                       pred_lateral_m=p.lateral_m, pred_orientation=p.orientation or "unknown",
+                       pred_gaze=p.gaze or "unknown", pred_posture=p.posture or "unknown",
+                       pred_gesture=p.gesture or "unknown", pred_distraction=p.distraction or "unknown",
                        pred_proximity=_base_proximity(p.proximity), pred_occluded=p.occluded)
         else:
             row.update(pred_age="not detected", pred_orientation="not detected", pred_gaze="not detected",
@@ -238,8 +239,8 @@ def accuracy_table(df: pd.DataFrame) -> pd.DataFrame:
 
 def confusion(df: pd.DataFrame, attribute: str, mask: np.ndarray | None = None) -> pd.DataFrame:
     sub = df if mask is None else df[mask]
-    return pd.crosstab(sub[f"true_{attribute}"], sub[f"pred_{attribute}"], rownames=["truth"],
-                       colnames=["described"])
+    pred = sub[f"pred_{attribute}"].astype(object).where(sub["detected"].astype(bool), "not detected")
+    return pd.crosstab(sub[f"true_{attribute}"], pred, rownames=["truth"], colnames=["described"])
 
 
 def _md(table: pd.DataFrame, floatfmt: str = "{:.2f}") -> str:
