@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 import argparse
+import signal
+import sys
 import time
+import tomllib
 import uuid
 from pathlib import Path
 from typing import Any
-
-import tomllib
 
 from vpi_sumo.errors import InputError, ModelCallError
 from vpi_sumo.reasoning.base import EpisodeContext, ReasonerInput
@@ -34,7 +35,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                                                       "seconds per decision on the tiny local llama.cpp server")
     b.add_argument("--n", type=int, default=2000, help="built-in decisions per method (default 2000)")
     b.add_argument("--server", action="store_true", help="also time the local SmolLM2 server")
-    b.add_argument("--server-calls", type=int, default=2, help="calls per server measurement (default 2)")
+    b.add_argument("--server-calls", type=int, default=1, help="calls per server measurement (default 1)")
     b.add_argument("--rate", type=float, default=2.0, help="server prompt: kinematic_rate_hz (default 2)")
     b.add_argument("--rows", type=int, default=5, help="server prompt: max_kinematic_rows (default 5)")
     b.add_argument("--max-tokens", type=int, default=48, help="server answer budget (default 48)")
@@ -180,6 +181,8 @@ def _bench_server(args: argparse.Namespace) -> int:
     if why:
         print(f"  server: skipped: {why}")
         return 0
+    # a SIGTERM (e.g. from `timeout`) unwinds the with-blocks below, so the server process is stopped too
+    signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))
     exemplars = load_exemplars()
     opts = {"backend": "builtin", "kinematic_rate_hz": args.rate, "max_kinematic_rows": args.rows}
     fs = make(REASONERS, "reasoner", "few_shot", opts)
@@ -208,26 +211,27 @@ def _bench_server(args: argparse.Namespace) -> int:
                 tokens = None  # an invalid answer still costs a full call; the time is what matters here
             return time.perf_counter() - t0, tokens
 
+        def mean(xs: list[tuple[float, int | None]]) -> float:
+            return sum(x for x, _ in xs) / len(xs)
+
         n = max(1, args.server_calls)
+        print(f"  server: llama.cpp + SmolLM2-135M, six-exemplar few-shot prompt "
+              f"(kinematic_rate_hz={args.rate:g}, max_kinematic_rows={args.rows}), "
+              f"max_tokens={args.max_tokens}, {n} call(s) each", flush=True)
         cold = [timed(plain, messages_for(i, uuid.uuid4().hex)) for i in range(n)]
+        tokens = next((t for _, t in cold if t), None)
+        print(f"    no cache (prefix cache defeated)  {mean(cold):8.2f} s/decision  "
+              f"(prompt ~{tokens or '?'} tokens)", flush=True)
         timed(plain, messages_for(0, None))  # warm the exemplar prefix
         prefix = [timed(plain, messages_for(i + 1, None)) for i in range(n)]
+        print(f"    exemplar prefix cached by server  {mean(prefix):8.2f} s/decision  "
+              f"({mean(cold) / max(mean(prefix), 1e-9):.1f}x faster than no cache)", flush=True)
         timed(cached, messages_for(0, None))  # fill the response cache
         hits = [timed(cached, messages_for(0, None)) for _ in range(n)]
+        print(f"    response cache hit (no call)      {mean(hits):8.4f} s/decision  "
+              f"({mean(cold) / max(mean(hits), 1e-9):.0f}x faster than no cache)", flush=True)
         plain.close()
         cached.close()
-    tokens = next((t for _, t in cold if t), None)
-
-    def mean(xs: list[tuple[float, int | None]]) -> float:
-        return sum(x for x, _ in xs) / len(xs)
-
-    print(f"  server: llama.cpp + SmolLM2-135M, six-exemplar prompt of ~{tokens or '?'} tokens "
-          f"(kinematic_rate_hz={args.rate:g}, max_kinematic_rows={args.rows}), max_tokens={args.max_tokens}")
-    print(f"    no cache (prefix cache defeated)  {mean(cold):8.2f} s/decision")
-    print(f"    exemplar prefix cached by server  {mean(prefix):8.2f} s/decision  "
-          f"({mean(cold) / max(mean(prefix), 1e-9):.1f}x faster)")
-    print(f"    response cache hit (no call)      {mean(hits):8.4f} s/decision  "
-          f"({mean(cold) / max(mean(hits), 1e-9):.0f}x faster)")
     return 0
 
 
