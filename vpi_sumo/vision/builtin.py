@@ -238,6 +238,9 @@ class BuiltinDescriber(VisionDescriber):
                 g = (s * r[0] + t * e[0], s * r[1] + t * e[1])
                 gaze = gaze_class(g, e, to_path)
 
+        proximity = self._proximity(img, z, lateral, occluded)
+        in_road = proximity.startswith(("on the crosswalk", "in the roadway"))
+
         # body orientation from the backpack (it is on the back)
         torso_rows = slice(torso_top, max(torso_top + 1, bottom - int(0.45 * (bottom - torso_top))))
         t_shirt = shirt[torso_rows]
@@ -257,7 +260,7 @@ class BuiltinDescriber(VisionDescriber):
             s = float(np.clip(-ox / 0.45, -1.0, 1.0))
             t = math.sqrt(max(0.0, 1 - s * s)) * (1.0 if share < 0.12 else -1.0)
             b = (s * r[0] + t * e[0], s * r[1] + t * e[1])
-            orientation = orientation_class(b, to_path)
+            orientation = orientation_class(b, to_path, in_road)
             side_on = abs(s) > 0.6
         else:
             orientation = "parallel to the roadway"
@@ -293,7 +296,6 @@ class BuiltinDescriber(VisionDescriber):
         if head_mask is not None:
             top_rows = np.nonzero((shirt | skin & ~head_mask).any(axis=1))[0]
             raised = len(top_rows) > 0 and (ay0 + top_rows.min()) < v_top - 0.35 * max(head_d, 2.0)
-        proximity = self._proximity(img, z, lateral, occluded)
         conf = float(np.clip(fig_h_px / 90.0, 0.15, 0.95)) * (0.5 if occluded else 1.0)
         return PedestrianObservation(
             location=location_phrase(z, lateral),
@@ -436,8 +438,13 @@ def gaze_class(g: tuple[float, float], to_camera: tuple[float, float], to_path: 
     return "away from the roadway"
 
 
-def orientation_class(b: tuple[float, float], to_path: tuple[float, float]) -> str:
-    """Body orientation category from a ground-plane direction (shared with the ground truth)."""
+def orientation_class(b: tuple[float, float], to_path: tuple[float, float], in_road: bool = False) -> str:
+    """Body orientation category from a ground-plane direction in camera axes (x right, z forward), shared
+    with the ground truth. On the sidewalk: toward / along / away from the vehicle's path. In the roadway or on
+    the crosswalk the path is under the pedestrian's feet: facing across the road (crossing) is facing the
+    roadway, anything else runs along it."""
+    if in_road:
+        return "facing the roadway" if abs(b[0]) > 0.7071 else "parallel to the roadway"
     c = b[0] * to_path[0] + b[1] * to_path[1]
     if c > 0.5:
         return "facing the roadway"

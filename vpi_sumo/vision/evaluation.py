@@ -63,7 +63,7 @@ class EvalFrame:
     truth: dict[str, Any]
 
 
-def _truth_cues(cam: PinholeCamera, ped: PedestrianView) -> dict[str, str]:
+def _truth_cues(cam: PinholeCamera, ped: PedestrianView, proximity: str) -> dict[str, str]:
     pc = cam.to_camera(np.array([[ped.x, ped.y, 0.0]]))[0]
     x, z = float(pc[0]), float(pc[2])
     n = math.hypot(x, z)
@@ -75,7 +75,8 @@ def _truth_cues(cam: PinholeCamera, ped: PedestrianView) -> dict[str, str]:
         return (ux * cam.right[0] + uy * cam.right[1], ux * cam.forward[0] + uy * cam.forward[1])
 
     gaze = "down" if ped.cues.phone else gaze_class(cam2(ped.cues.gaze_heading_deg), e, to_path)
-    return {"orientation": orientation_class(cam2(ped.cues.body_heading_deg), to_path), "gaze": gaze,
+    in_road = proximity in ("on the crosswalk", "in the roadway")
+    return {"orientation": orientation_class(cam2(ped.cues.body_heading_deg), to_path, in_road), "gaze": gaze,
             "distance_m": z, "lateral_m": x}
 
 
@@ -174,7 +175,7 @@ def generate_frames(geo: SceneGeometry, n: int, seed: int = 0, occlusion_share: 
                  "proximity": classify_ground(geo, ped.x, ped.y), "occluded": visible < OCCLUDED_BELOW,
                  "visible_share": round(visible, 3), "visible": visible >= HIDDEN_BELOW,
                  "occluder": sc.occluder, "stooped": ped.stooped, "cane": ped.cane}
-        truth.update(_truth_cues(cam, ped))
+        truth.update(_truth_cues(cam, ped, truth["proximity"]))
         yield EvalFrame(img, truth)
 
 
