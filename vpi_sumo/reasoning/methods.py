@@ -156,7 +156,8 @@ class MethodReasoner(Reasoner):
             return Decision.conservative(reason, visual_analysis=ev_mod.visual_analysis(vis)), reasoner_age
         scored = ev_mod.score(kev, vis, self.calibration)
         margin = float(self.config["ambiguity_margin"])
-        ambiguous = abs(scored.score - self.calibration.threshold) < margin
+        # rounded so that float noise in a sum of weights never decides which side of the margin a score is
+        ambiguous = round(abs(scored.score - self.calibration.threshold), 9) < margin
         intent = "non_yielding" if scored.score > self.calibration.threshold or ambiguous else "yielding"
         sections = {
             "VISUAL_ANALYSIS": ev_mod.visual_analysis(vis),
