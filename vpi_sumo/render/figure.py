@@ -25,6 +25,7 @@ WALK_SWING_DEG = 26.0
 ARM_SWING_DEG = 20.0
 STOOP_DEG = 24.0
 PHONE_HEAD_PITCH_DEG = 35.0
+FOOT_LIFT_M = 0.12
 
 
 @dataclass(frozen=True)
@@ -137,15 +138,20 @@ def draw_pedestrian(img: np.ndarray, cam: PinholeCamera, ped: PedestrianView) ->
     shoe_h = 0.08 * scale
     leg_len = hip_z - shoe_h
     swing = leg_swing(walking, ped.walk_phase)
+    cos_phase = math.cos(ped.walk_phase)
     for side, sgn in (("right", -1.0), ("left", 1.0)):
         a = swing if side == "right" else -swing
         lat = sgn * (0.22 * sw + (0.0 if walking else 0.03))
         hip = fr.point(0.0, sgn * 0.22 * sw, hip_z)
         fwd = leg_len * math.sin(a)
-        ankle = fr.point(fwd, lat, hip_z - leg_len * math.cos(a))
+        # the leg swinging forward bends its knee and lifts its foot (up to 12 cm mid-swing), which is what
+        # shows the gait when the pedestrian walks straight toward or away from the camera
+        forward_swing = cos_phase if side == "right" else -cos_phase
+        lift = FOOT_LIFT_M * scale * max(0.0, forward_swing) if walking else 0.0
+        ankle = fr.point(fwd, lat, max(hip_z - leg_len * math.cos(a), lift + shoe_h))
         add_seg(hip, ankle, 0.14 * scale, palette.PANTS)
         shoe = _box(fr, fwd - 0.05 * scale, fwd + 0.17 * scale, lat - 0.045 * scale, lat + 0.045 * scale,
-                    0.0, max(shoe_h, ankle[2]))
+                    lift, max(lift + shoe_h, ankle[2]))
         depth_shoe = float(cam.to_camera(shoe.mean(axis=0)[None])[0, 2]) - 0.02
         faces = [(r, q) for r, q in _box_faces(shoe, cam_pos)]
         parts.append((depth_shoe, "faces", (faces, palette.SHOES)))

@@ -276,7 +276,8 @@ class BuiltinDescriber(VisionDescriber):
             leg_h = bottom - top + 1
             band = max(1, int(round(0.1 * leg_h)))
             top_cols = np.nonzero(leg[top:top + band].any(axis=0))[0]
-            low_cols = np.nonzero(leg[bottom - band + 1:bottom + 1].any(axis=0))[0]
+            low_band = max(1, int(round(0.25 * leg_h)))  # tall enough to hold a lifted swing foot
+            low_cols = np.nonzero(leg[bottom - low_band + 1:bottom + 1].any(axis=0))[0]
             spread = 0.0
             if len(top_cols) and len(low_cols):
                 spread = ((low_cols.max() - low_cols.min()) - (top_cols.max() - top_cols.min())) / fig_h_px
