@@ -173,12 +173,11 @@ class BuiltinDescriber(VisionDescriber):
             v_top = ay0 + float(hy.min())
             head_d = float(hy.max() - hy.min() + 1)
             head_cx = float(hx.mean())
-            head_cy = float(hy.mean())
             head_r = max(0.5 * float(max(hx.max() - hx.min() + 1, head_d)), 0.5)
         else:
             v_top = ay0 + float(torso_top)
             head_d = 0.0
-            head_cx = head_cy = head_r = 0.0
+            head_cx = head_r = 0.0
 
         if not occluded and v_c - self.cy > 0.5:
             z = self.f * self.h / (v_c - self.cy)
@@ -217,26 +216,7 @@ class BuiltinDescriber(VisionDescriber):
         to_path = (-1.0 if lateral > 0 else 1.0, 0.0)
 
         # gaze from the skin cap of the head
-        gaze = "toward the roadway"
-        if head_mask is not None and head_mask.sum() >= 3:
-            sk = skin[head_mask].sum() + eyes[head_mask].sum()
-            frac = sk / head_mask.sum()
-            smask = (skin | eyes) & head_mask
-            if smask.any():
-                sy, sx = np.nonzero(smask)
-                ox = (sx.mean() - head_cx) / head_r
-                oy = (sy.mean() - head_cy) / head_r
-            else:
-                ox = oy = 0.0
-            if phone.any() and frac > 0.1 and oy > 0.12:
-                gaze = "down"
-            else:
-                s = float(np.clip(ox / 0.6, -1.0, 1.0))
-                t = math.sqrt(max(0.0, 1 - s * s)) * (1.0 if frac > 0.22 else -1.0)
-                if frac < 0.05:
-                    s, t = 0.0, -1.0
-                g = (s * r[0] + t * e[0], s * r[1] + t * e[1])
-                gaze = gaze_class(g, e, to_path)
+        gaze = read_gaze(skin, eyes, head_mask, bool(phone.any()), lateral, z) if head_mask is not None else ""
 
         proximity = self._proximity(img, z, lateral, occluded)
         in_road = proximity.startswith(("on the crosswalk", "in the roadway"))
@@ -341,9 +321,14 @@ class BuiltinDescriber(VisionDescriber):
                 demographic: AgeGroup = "senior"
             else:
                 demographic = "child" if height < float(self.config["child_max_height_m"]) else "adult"
+            skin = cv2.inRange(img[y:y + h, x:x + w], tuple(max(0, c - 14) for c in palette.SKIN),
+                               tuple(min(255, c + 14) for c in palette.SKIN)) > 0
+            eyes = _match(img[y:y + h, x:x + w], palette.EYES, 10)
+            gaze = read_gaze(skin, eyes, comp | eyes, False, lateral, z)
             out.append(PedestrianObservation(
                 location=location_phrase(z, lateral), bbox=(x, y, x + w, y + h), distance_m=round(z, 2),
-                lateral_m=round(lateral, 2), height_m=round(height, 2), gesture="none", distraction="none",
+                lateral_m=round(lateral, 2), height_m=round(height, 2), gaze=gaze, gesture="none",
+                distraction="none",
                 proximity="unknown", demographic=demographic, occluded=True,
                 confidence=round(float(np.clip(h / 90.0, 0.1, 0.5)) * 0.5, 3)))
         return out
@@ -428,6 +413,38 @@ _GROUND_CLASSES: tuple[tuple[str, tuple[palette.Colour, ...]], ...] = (
     ("curb", (palette.CURB,)),
     ("verge", (palette.TERRAIN,)),
 )
+
+
+def read_gaze(skin: np.ndarray, eyes: np.ndarray, head_mask: np.ndarray, phone_seen: bool, lateral: float,
+              z: float) -> str:
+    """Gaze class from the visible skin cap of a head: its share of the head says toward / away from the
+    camera, its sideways offset the direction in the image; a cap low in the head with a phone in view is
+    looking down. Turned into roadway terms with the pedestrian's bearing (``lateral``, ``z``)."""
+    n_head = int(head_mask.sum())
+    if n_head < 3:
+        return ""
+    hy, hx = np.nonzero(head_mask)
+    cx, cy = hx.mean(), hy.mean()
+    r = max(0.5 * max(hx.max() - hx.min() + 1, hy.max() - hy.min() + 1), 0.5)
+    smask = (skin | eyes) & head_mask
+    frac = smask.sum() / n_head
+    if smask.any():
+        sy, sx = np.nonzero(smask)
+        ox, oy = (sx.mean() - cx) / r, (sy.mean() - cy) / r
+    else:
+        ox = oy = 0.0
+    if phone_seen and frac > 0.1 and oy > 0.12:
+        return "down"
+    s = float(np.clip(ox / 0.6, -1.0, 1.0))
+    t = math.sqrt(max(0.0, 1 - s * s)) * (1.0 if frac > 0.22 else -1.0)
+    if frac < 0.05:
+        s, t = 0.0, -1.0
+    norm = math.hypot(lateral, z)
+    d = (lateral / norm, z / norm)
+    e = (-d[0], -d[1])  # toward the camera
+    r_img = (d[1], -d[0])  # image right at the pedestrian
+    g = (s * r_img[0] + t * e[0], s * r_img[1] + t * e[1])
+    return gaze_class(g, e, (-1.0 if lateral > 0 else 1.0, 0.0))
 
 
 def gaze_class(g: tuple[float, float], to_camera: tuple[float, float], to_path: tuple[float, float]) -> str:

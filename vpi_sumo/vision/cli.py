@@ -4,10 +4,9 @@ from __future__ import annotations
 
 import argparse
 import sys
+import tomllib
 from pathlib import Path
 from typing import Any
-
-import tomllib
 
 from vpi_sumo.errors import InputError, ModelCallError
 from vpi_sumo.registry import DESCRIBERS, load_class, merged_config
