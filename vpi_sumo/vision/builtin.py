@@ -4,15 +4,16 @@ Pipeline for one frame (paper Sec. 3.2 asks the vision model for count, location
 proximity, distractions and a Demographic line; this is a hand-built stand-in that a person can audit):
 
 1. Segmentation: clothing is the only strongly saturated colour in the synthetic world (``render.palette``),
-   so HSV saturation and value thresholds give the figure mask; connected components give the figures.
+   so HSV saturation and value thresholds give the figure mask; connected components give the figures. A
+   hair-and-skin blob with no clothing around it (a head above a parked car) is a figure too.
 2. Parts by hue inside each figure: shirt, trousers, shoes, backpack (the back of the body), phone screen;
    head = the largest skin/hair blob above the torso.
 3. Metric geometry from the pinhole model: the lowest shoe row is the ground contact, so the distance is
    ``z = f h / (v_c - c_y)`` and the height ``H = h (v_c - v_top) / (v_c - c_y)`` (h = camera height). When the
    feet are hidden (a parked car in front), the head's size gives a coarse distance instead.
-4. Age group: grey hair -> Senior; otherwise height below 1.47 m -> Child, else Adult.
+4. Age group: silver hair -> Senior; otherwise height below 1.47 m -> Child, else Adult.
 5. Cues: skin cap of the head (its share and offset give the gaze), backpack share and offset (body
-   orientation), stride width (walking), a sleeve above the head (raised hand), a lit screen (phone), ground
+   orientation), stride or foot step (walking), a sleeve above the head (raised hand), a lit screen (phone), ground
    colours sampled around the feet through the camera model (crosswalk / curb / sidewalk / roadway).
 Distance and occlusion degrade all of this honestly: fewer pixels, no ground contact, no special cases.
 """
