@@ -75,6 +75,12 @@ def test_a_parked_car_degrades_the_reading(geo, describer) -> None:
     assert occ.confidence < clear.confidence
 
 
+def test_a_frame_filled_by_a_truck_is_still_a_frame(geo, describer) -> None:
+    truck = VehicleView("t", "vehicle", 1.75, CAM.y + 9.0, 0.0, length=8.0, width=2.5, height=3.5,
+                        color=(30, 30, 30))
+    assert describer.describe(frame(geo, vehicles=(truck,))).text == "Pedestrians: 0"
+
+
 def test_bad_images_are_input_errors(describer, tmp_path) -> None:
     with pytest.raises(InputError, match="wrong size 640x360"):
         describer.describe(np.zeros((360, 640, 3), np.uint8))
@@ -83,7 +89,7 @@ def test_bad_images_are_input_errors(describer, tmp_path) -> None:
     with pytest.raises(InputError, match="uint8"):
         describer.describe(np.zeros((720, 1280, 3), np.float32))
     noise = np.random.default_rng(0).integers(0, 256, (720, 1280, 3), dtype=np.uint8)
-    with pytest.raises(InputError, match="palette"):
+    with pytest.raises(InputError, match="flat-shaded"):
         describer.describe(noise)  # not a frame of the synthetic camera: refuse instead of guessing
     (tmp_path / "empty.png").write_bytes(b"")
     (tmp_path / "junk.png").write_bytes(b"not a png")

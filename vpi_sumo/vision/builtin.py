@@ -69,9 +69,9 @@ class BuiltinDescriber(VisionDescriber):
             "curb_m": 0.8,
             "crosswalk_near_m": 2.5,
             "walk_stride_ratio": 0.17,
-            # share of sampled pixels that must be scene palette colours: below it the image is not a frame
-            # of the synthetic camera (e.g. a real photo) and the describer refuses rather than guess
-            "min_palette_share": 0.4,
+            # share of pixels equal to their right-hand neighbour: the renderer's flat shading gives ~0.99, a
+            # camera photo ~0.2; below it the describer refuses rather than guess
+            "min_flat_share": 0.8,
         }
 
     def __init__(self, config: dict[str, Any]) -> None:
@@ -87,11 +87,11 @@ class BuiltinDescriber(VisionDescriber):
     def describe(self, image: np.ndarray) -> Description:
         t0 = time.perf_counter()
         img = check_image(image, "image", self.size)
-        share = palette_share(img)
-        if share < float(self.config["min_palette_share"]):
-            raise InputError(f"image: only {share:.0%} of it is in the synthetic scene's palette; the built-in "
-                             "describer reads frames of the project's renderer only (use the openai describer "
-                             "for real photos)")
+        share = flat_share(img)
+        if share < float(self.config["min_flat_share"]):
+            raise InputError(f"image: not a flat-shaded frame of the project's renderer ({share:.0%} flat "
+                             "pixels); the built-in describer reads synthetic frames only (use the openai "
+                             "describer for real photos)")
         obs = self.observe(img)
         text = format_description(obs)
         conf = obs[0].confidence if obs else 0.5
@@ -388,23 +388,10 @@ def _blobs(mask: np.ndarray) -> list[tuple[int, int, int, int]]:
     return [(int(s[0]) + rx, int(s[1]) + ry, int(s[2]), int(s[3])) for s in stats[1:n]]
 
 
-def _scene_colours() -> np.ndarray:
-    cols = [palette.SKY, palette.HORIZON_HAZE, palette.TERRAIN, palette.ASPHALT, palette.JUNCTION,
-            palette.LANE_MARK, palette.CENTRE_LINE, palette.ZEBRA, palette.SIDEWALK, palette.WALKING_AREA,
-            palette.CURB, palette.WINDOW]
-    for wall in palette.BUILDING_WALLS:
-        cols += [palette.shade(wall, f) for f in (0.8, 0.9, 1.0)]
-    return np.array(cols, np.int16)
-
-
-_SCENE_COLOURS = _scene_colours()
-
-
-def palette_share(img: np.ndarray, step: int = 16) -> float:
-    """Share of a sparse pixel grid whose colour is one of the static scene's palette colours."""
-    sample = img[::step, ::step].reshape(-1, 1, 3).astype(np.int16)
-    hit = (np.abs(sample - _SCENE_COLOURS[None]) <= 6).all(axis=2).any(axis=1)
-    return float(hit.mean())
+def flat_share(img: np.ndarray, row_step: int = 4) -> float:
+    """Share of pixels (every ``row_step``-th row) identical to their right-hand neighbour."""
+    rows = img[::row_step].astype(np.int16)
+    return float((np.abs(rows[:, 1:] - rows[:, :-1]).max(axis=2) == 0).mean())
 
 
 _GROUND_CLASSES: tuple[tuple[str, tuple[palette.Colour, ...]], ...] = (
