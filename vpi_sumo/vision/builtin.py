@@ -293,26 +293,33 @@ class BuiltinDescriber(VisionDescriber):
     def _heads_only(self, img: np.ndarray, taken: list[tuple[int, int, int, int]]) -> list[PedestrianObservation]:
         """Pedestrians of whom only the head shows (above a parked car): a hair-and-skin blob outside every
         figure already found. Distance from the head's size, so everything metric is coarse."""
+        # a head 0.8-2.3 m above the ground and at least 3 m away lies in a band of rows around the horizon
+        # (camera model); searching only there keeps the pass cheap
+        r0 = max(0, int(self.cy - self.f * (2.3 - self.h) / 3.0))
+        r1 = min(img.shape[0], int(self.cy + self.f * (self.h - 0.8) / 3.0) + 1)
+        band = img[r0:r1]
+
         def near(colour: palette.Colour, tol: int) -> np.ndarray:
             lo = tuple(max(0, c - tol) for c in colour)
             hi = tuple(min(255, c + tol) for c in colour)
-            return cv2.inRange(img, lo, hi)
+            return cv2.inRange(band, lo, hi)
 
         hair_d = near(palette.HAIR_DARK, 14)
         hair_g = near(palette.HAIR_GREY, 8)
         head = cv2.bitwise_or(cv2.bitwise_or(hair_d, hair_g), near(palette.SKIN, 14))
         head = cv2.morphologyEx(head, cv2.MORPH_CLOSE, np.ones((3, 3), np.uint8))  # eyes inside the face
         out = []
-        for x, y, w, h in _blobs(head):
-            comp = head[y:y + h, x:x + w] > 0
+        for x, yb, w, h in _blobs(head):
+            y = yb + r0  # image row
+            comp = head[yb:yb + h, x:x + w] > 0
             area = int(comp.sum())
             if area < 6 or not (0.5 <= w / h <= 2.0):
                 continue
             if any(x + w >= bx0 - (bx1 - bx0) // 3 and x <= bx1 + (bx1 - bx0) // 3 and
                    y + h >= by0 - (by1 - by0) // 3 and y <= by1 for bx0, by0, bx1, by1 in taken):
                 continue
-            grey = int((hair_g[y:y + h, x:x + w][comp] > 0).sum())
-            hair_px = int((hair_d[y:y + h, x:x + w][comp] > 0).sum()) + grey
+            grey = int((hair_g[yb:yb + h, x:x + w][comp] > 0).sum())
+            hair_px = int((hair_d[yb:yb + h, x:x + w][comp] > 0).sum()) + grey
             if hair_px < 0.2 * area:  # a hand, not a head
                 continue
             z = self.f * HEAD_DIAMETER_M / max(w, h)
@@ -388,10 +395,10 @@ def _blobs(mask: np.ndarray) -> list[tuple[int, int, int, int]]:
     return [(int(s[0]) + rx, int(s[1]) + ry, int(s[2]), int(s[3])) for s in stats[1:n]]
 
 
-def flat_share(img: np.ndarray, row_step: int = 4) -> float:
+def flat_share(img: np.ndarray, row_step: int = 16) -> float:
     """Share of pixels (every ``row_step``-th row) identical to their right-hand neighbour."""
-    rows = img[::row_step].astype(np.int16)
-    return float((np.abs(rows[:, 1:] - rows[:, :-1]).max(axis=2) == 0).mean())
+    rows = img[::row_step]
+    return float((rows[:, 1:] == rows[:, :-1]).all(axis=2).mean())
 
 
 _GROUND_CLASSES: tuple[tuple[str, tuple[palette.Colour, ...]], ...] = (
