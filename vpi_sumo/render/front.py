@@ -192,9 +192,44 @@ def _building_items(geometry: SceneGeometry, cam: PinholeCamera, cam_pos: np.nda
     in_view = (z.max(axis=1) > NEAR_M) & ~(x > k * z).all(axis=1) & ~(-x > k * z).all(axis=1)
     dist = np.hypot(quads[:, :2, 0] - cam.x, quads[:, :2, 1] - cam.y).max(axis=1)
     keep = np.nonzero(facing & in_view & (dist < MAX_RANGE_M))[0]
+    keep = keep[np.argsort(dist[keep])]  # near to far
     # key: the face's farthest ground point, so that anything standing in front of a long wall is painted
     # after it, and anything behind a corner is painted before it
-    return [(float(dist[i]), "building", (int(i), cc[i])) for i in keep]
+    return [(float(dist[i]), "building", (int(i), cc[i])) for i in _unhidden(keep, cc, cam)]
+
+
+def _unhidden(order: np.ndarray, cc: np.ndarray, cam: PinholeCamera) -> list[int]:
+    """Drop wall faces that a nearer wall face (painted later) covers completely.
+
+    With zero pitch and roll a vertical wall projects to a quadrilateral with vertical sides, bounded above and
+    below by straight lines; face F is covered by a face N painted after it when N spans F's columns and its
+    top and bottom lines enclose F's at both of F's side columns (the lines are linear in u)."""
+    spans: list[tuple[float, float, float, float, float, float]] = []  # u0, u1, top0, top1, bot0, bot1 at u0/u1
+    out: list[int] = []
+    for i in order:
+        q = cc[i]
+        if (q[:, 2] <= NEAR_M).any():
+            out.append(int(i))
+            continue
+        pix = cam.project_camera(q)
+        (ua, va_b), (ub, vb_b), (_, vb_t), (_, va_t) = pix
+        if ua > ub:
+            ua, ub, va_b, vb_b, va_t, vb_t = ub, ua, vb_b, va_b, vb_t, va_t
+        hidden = False
+        for u0, u1, t0, t1, b0, b1 in spans:
+            if u0 <= ua and ub <= u1:
+                w = u1 - u0 if u1 > u0 else 1e-9
+                top_a = t0 + (t1 - t0) * (ua - u0) / w
+                top_b = t0 + (t1 - t0) * (ub - u0) / w
+                bot_a = b0 + (b1 - b0) * (ua - u0) / w
+                bot_b = b0 + (b1 - b0) * (ub - u0) / w
+                if top_a <= va_t and top_b <= vb_t and bot_a >= va_b and bot_b >= vb_b:
+                    hidden = True
+                    break
+        if not hidden:
+            out.append(int(i))
+            spans.append((ua, ub, va_t, vb_t, va_b, vb_b))
+    return out
 
 
 def _draw_building(img: np.ndarray, geometry: SceneGeometry, cam: PinholeCamera, face: int,
@@ -209,8 +244,8 @@ def _draw_building(img: np.ndarray, geometry: SceneGeometry, cam: PinholeCamera,
     pix = cam.project_camera(poly)
     cv2.fillPoly(img, [np.round(pix * 4).astype(np.int32).reshape(-1, 1, 2)], colour, cv2.LINE_8, shift=2)
     s, e = bc["win_start"][face], bc["win_start"][face + 1]
-    if e <= s:
-        return
+    if e <= s or cam.f * 1.6 / max(float(face_cam[:, 2].min()), NEAR_M) < 2.0:
+        return  # no windows, or even the nearest would be under 2 px tall: the wall reads as a wall
     wc = cam.to_camera(bc["windows"][s:e].reshape(-1, 3)).reshape(-1, 4, 3)
     ok = (wc[:, :, 2] > NEAR_M).all(axis=1)
     if not ok.any():
