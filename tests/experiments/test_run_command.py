@@ -139,3 +139,20 @@ def test_generated_scenarios_are_exported_and_reloadable(tmp_path: Path) -> None
     generated = [s.to_json() for s in load_config(gen).scenarios]
     assert len(generated) == 12
     assert [s.to_json() for s in load_config(listed).scenarios] == generated
+
+
+def test_a_pedestrian_that_cannot_be_placed_is_bad_input() -> None:
+    """The pre-flight places every scenario before the sweep; a start off pedestrian ground (here 200 m up the
+    arm, beyond its end: only reachable on a custom network or by building the record directly) is an
+    InputError naming the scenario."""
+    import dataclasses
+
+    from vpi_sumo.errors import InputError
+    from vpi_sumo.experiments.config import load_config
+    from vpi_sumo.experiments.sweep import preflight
+
+    config = load_config(SMOKE)
+    preflight(config)  # the smoke scenarios all place
+    config.scenarios = [dataclasses.replace(config.scenarios[0], id="offside", start_along_m=200.0)]
+    with pytest.raises(InputError, match="offside.*cannot be placed"):
+        preflight(config)

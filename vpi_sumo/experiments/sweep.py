@@ -129,6 +129,23 @@ def validate_methods(config: ExperimentConfig) -> None:
         MethodParts.build(spec).close()
 
 
+def preflight(config: ExperimentConfig) -> None:
+    """Place every scenario once (geometry only, no episode): a crosswalk that misses the ego's path or a
+    pedestrian that cannot be placed is an InputError before the sweep starts."""
+    from vpi_sumo.simulation.network import load_layout  # noqa: PLC0415
+    from vpi_sumo.simulation.sumocfg import sumo_args  # noqa: PLC0415
+    from vpi_sumo.simulation.world import ROUTE_FILES, SumoSession, build_geometry  # noqa: PLC0415
+
+    session = SumoSession()
+    try:
+        session.open(sumo_args(config.network, [ROUTE_FILES["ego"]], no_warnings=True))
+        layout = load_layout(config.network)
+        for sc in config.scenarios:
+            build_geometry(session.sim, layout, sc, config.perception["corridor_half_width_m"])
+    finally:
+        session.close()
+
+
 def prepare_out_dir(out_dir: Path, overwrite: bool) -> None:
     if out_dir.exists() and not out_dir.is_dir():
         raise InputError(f"{out_dir}: exists and is not a folder")
@@ -142,6 +159,7 @@ def run_sweep(config: ExperimentConfig, out_dir: Path, *, workers: int = 1, over
         raise InputError(f"--workers: must be >= 1, got {workers}")
     prepare_out_dir(out_dir, overwrite)
     validate_methods(config)
+    preflight(config)
     tasks = [(i, sc, m.name) for i, (sc, m) in enumerate((sc, m) for sc in config.scenarios for m in config.methods)]
     started = dt.datetime.now(dt.timezone.utc)
     for sub in ("trajectories", "frames") + (("animations",) if config.output["animation_every"] else ()):

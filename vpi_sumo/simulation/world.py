@@ -203,6 +203,10 @@ def _build_geometry(sim: Any, layout: TownLayout, sc: Scenario, corridor_half_wi
         p_curb = walk.project(*near).s
         p_enter, p_exit = _corridor_span(walk, ego_path, corridor_half_width, conflict_s)
         marks = PathMarks(p_curb=p_curb, p_enter=p_enter, p_exit=p_exit, p_end=walk.length)
+    if not _on_pedestrian_ground(sim, layout, *walk.point_at(0.0)):
+        x, y = walk.point_at(0.0)
+        raise InputError(f"scenario {sc.id}: the pedestrian cannot be placed: its start ({x:.1f}, {y:.1f}) is not "
+                         "on a sidewalk or walking area (check start_back_m / start_along_m / start_side)")
     occluder = None
     if sc.occluder:
         # a van parked at the kerb of the exit arm, beside the pedestrian's waiting spot (start_along_m)
@@ -218,6 +222,26 @@ def _build_geometry(sim: Any, layout: TownLayout, sc: Scenario, corridor_half_wi
         marks=marks, conflict_s=conflict_s, safe_zones=(near, far), road_heading=unit_to_heading(ux, uy),
         along_heading=unit_to_heading(-wx, -wy), occluder=occluder,
     )
+
+
+def _on_pedestrian_ground(sim: Any, layout: TownLayout, x: float, y: float, tolerance: float = 0.3) -> bool:
+    """(x, y) lies on a sidewalk, a crossing or a corner walking area of the layout (within `tolerance`)."""
+    from vpi_sumo.simulation.network import point_in_polygon  # noqa: PLC0415
+
+    probes = [(x, y)] + [(x + dx, y + dy) for dx, dy in ((tolerance, 0), (-tolerance, 0), (0, tolerance),
+                                                         (0, -tolerance))]
+    for wa in layout.corner_walkingarea.values():
+        poly = [tuple(p) for p in sim.lane.getShape(f"{wa}_0")]
+        if any(point_in_polygon(px, py, poly) for px, py in probes):
+            return True
+    lanes = [lane for sides in layout.sidewalk_lane.values() for lane in sides.values()]
+    lanes += list(layout.crossing_lane.values())
+    for lane in lanes:
+        line = Polyline(list(sim.lane.getShape(lane)))
+        fx, fy = line.point_at(line.project(x, y).s)  # nearest point of the lane's centre line
+        if math.hypot(x - fx, y - fy) <= sim.lane.getWidth(lane) / 2.0 + tolerance:
+            return True
+    return False
 
 
 def _corridor_span(walk: Polyline, ego_path: Polyline, half_width: float, conflict_s: float) -> tuple[float, float]:
