@@ -136,3 +136,14 @@ def test_clip_polygon_against_the_near_plane() -> None:
     assert len(out) == 4 and out[:, 2].min() == pytest.approx(0.5)
     assert len(clip_polygon(square, np.array([0.0, 0.0, 1.0]), 2.0)) == 0
     assert clip_polygon(square, np.array([0.0, 0.0, 1.0]), -5.0) is square
+
+
+def test_culling_covered_walls_changes_no_pixel(geo, monkeypatch) -> None:
+    from vpi_sumo.render import front
+    from vpi_sumo.vision.evaluation import make_scene
+
+    scenes = [make_scene(geo, i, seed=5) for i in range(6)]
+    culled = [render_front(geo, s.snapshot, s.camera) for s in scenes]
+    monkeypatch.setattr(front, "_unhidden", lambda order, cc, cam: [int(i) for i in order])
+    for s, img in zip(scenes, culled, strict=True):
+        assert (render_front(geo, s.snapshot, s.camera) == img).all()
