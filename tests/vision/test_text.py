@@ -1,7 +1,18 @@
 from __future__ import annotations
 
+from hypothesis import given
+from hypothesis import strategies as st
+
 from vpi_sumo.records import PedestrianObservation
-from vpi_sumo.vision.text import format_description, location_phrase, parse_description
+from vpi_sumo.vision.text import (
+    GAZES,
+    ORIENTATIONS,
+    POSTURES,
+    PROXIMITIES,
+    format_description,
+    location_phrase,
+    parse_description,
+)
 
 EXAMPLE = """Pedestrians: 1
 Location: right side of the road ahead, 12.3 m ahead, 2.1 m right of the vehicle's path
@@ -57,3 +68,22 @@ def test_free_text_is_read_by_keywords_and_gaps_stay_unknown() -> None:
     assert parse_description("Pedestrians: 0").pedestrian_count == 0
     assert parse_description("The street is empty and wet.").pedestrian_count == 0
     assert parse_description("").pedestrian_count == 0
+
+
+@given(st.lists(st.tuples(
+    st.floats(0.5, 80.0), st.floats(-30.0, 30.0), st.sampled_from(PROXIMITIES), st.sampled_from(ORIENTATIONS),
+    st.sampled_from(GAZES), st.sampled_from(POSTURES), st.booleans(), st.booleans(), st.booleans(),
+    st.sampled_from(["child", "adult", "senior"])), min_size=0, max_size=4))
+def test_format_then_parse_round_trips(rows) -> None:
+    peds = [PedestrianObservation(location=location_phrase(z, x), proximity=prox, orientation=o, gaze=g,
+                                  posture=post, gesture="raised hand" if hand else "none",
+                                  distraction="phone" if phone else "none", occluded=occ, demographic=age)
+            for z, x, prox, o, g, post, hand, phone, occ, age in rows]
+    d = parse_description(format_description(peds))
+    assert d.pedestrian_count == len(peds)
+    for want, got, (z, x, *_) in zip(peds, d.pedestrians, rows, strict=True):
+        assert (got.proximity, got.orientation, got.gaze, got.posture) == (
+            want.proximity, want.orientation, want.gaze, want.posture)
+        assert (got.gesture, got.distraction, got.occluded, got.demographic) == (
+            want.gesture, want.distraction, want.occluded, want.demographic)
+        assert got.distance_m == round(z, 1) and got.lateral_m == round(abs(x), 1) * (1 if x >= 0 else -1)
