@@ -207,8 +207,9 @@ def _bench_server(args: argparse.Namespace) -> int:
                 res = client.complete(msgs)
                 parse_answer(res.content, res.reasoning)
                 tokens = res.usage.get("prompt_tokens")
-            except ModelCallError:
-                tokens = None  # an invalid answer still costs a full call; the time is what matters here
+            except ModelCallError as exc:  # an invalid answer still costs a full call; the time is what counts
+                got = getattr(exc, "result", None)
+                tokens = got.usage.get("prompt_tokens") if got is not None else None
             return time.perf_counter() - t0, tokens
 
         def mean(xs: list[tuple[float, int | None]]) -> float:
@@ -229,7 +230,7 @@ def _bench_server(args: argparse.Namespace) -> int:
         timed(cached, messages_for(0, None))  # fill the response cache
         hits = [timed(cached, messages_for(0, None)) for _ in range(n)]
         print(f"    response cache hit (no call)      {mean(hits):8.4f} s/decision  "
-              f"({mean(cold) / max(mean(hits), 1e-9):.0f}x faster than no cache)", flush=True)
+              f"({mean(cold) / max(mean(hits), 1e-9):.3g}x faster than no cache)", flush=True)
         plain.close()
         cached.close()
     return 0
