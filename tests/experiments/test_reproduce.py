@@ -211,3 +211,24 @@ def test_a_failing_dataset_does_not_lose_the_others(tmp_path, monkeypatch):
     rows = list(csv.DictReader((tmp_path / "paper_comparison.csv").open(newline="")))
     assert {r["method"] for r in rows} == {"no_pedestrian"}
     assert "| dataset3 | failed |" in (tmp_path / "paper_comparison.md").read_text()
+
+
+def test_compare_only_rebuilds_the_same_comparison_without_running(tiny_run):
+    csv_path, md_path = tiny_run.out / "paper_comparison.csv", tiny_run.out / "paper_comparison.md"
+    before = csv_path.read_text()
+    md_path.unlink()
+    assert main(["reproduce", "--out", str(tiny_run.out), "--compare-only"]) == 0
+    assert csv_path.read_text() == before and "## Table 3" in md_path.read_text()
+
+
+def test_reuse_models_reads_the_earlier_split(tiny_run, tmp_path):
+    metrics = reproduce.saved_models(tiny_run.out)
+    assert sorted(metrics["models"]) == ["svm"] and len(metrics["split"]["test"]) == 3
+    with pytest.raises(InputError, match="--reuse-models needs an earlier training"):
+        reproduce.saved_models(tmp_path)
+    (tmp_path / "models").mkdir()
+    (tmp_path / "models" / "metrics.json").write_text("{}")
+    with pytest.raises(InputError, match="not a metrics file"):
+        reproduce.saved_models(tmp_path)
+    # reusing the models: only the results folders block a run without --overwrite
+    reproduce.check_out(Plan.make(tmp_path, datasets=["dataset1"], reuse_models=True), overwrite=False)

@@ -3,9 +3,9 @@
 Stages (each one isolated: a failure is recorded and the next stage runs):
 
 1. ``dataset1``: collect the Dataset 1 trajectory buffers, train SVM / BiLSTM / CAPformer on the 70/30
-   stratified split (paper Sec. 4.2: 78 train / 34 test) into ``DIR/models``, run the non-learned methods on
-   all Dataset 1 scenarios (``DIR/dataset1``) and the supervised ones on the held-out test scenarios
-   (``DIR/dataset1_supervised``);
+   stratified split (paper Sec. 4.2: 78 train / 34 test) into ``DIR/models`` (cross-validation on request),
+   run the non-learned methods on all Dataset 1 scenarios (``DIR/dataset1``) and the supervised ones on the
+   held-out test scenarios (``DIR/dataset1_supervised``);
 2. ``dataset2``: rule-based, uniform, adaptive and the α-sensitivity variants (``DIR/dataset2``);
 3. ``dataset3``: the five configurations of Tables 9-10 (``DIR/dataset3``) and the no-pedestrian traversal
    baseline (``DIR/dataset3_no_pedestrian``).
@@ -26,13 +26,12 @@ import os
 import platform
 import sys
 import time
+import tomllib
 import traceback
 from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
-
-import tomllib
 
 from vpi_sumo.errors import InputError
 from vpi_sumo.evaluation import paper
@@ -125,7 +124,10 @@ class Plan:
     counts: dict[str, int] = field(default_factory=dict)  # dataset -> scenarios (empty: the configs' own)
     alphas: tuple[str, ...] | None = None  # None: every α variant of dataset2.toml
     model_overrides: dict[str, dict[str, Any]] = field(default_factory=dict)
-    cv_folds: int | None = None  # None: dataset1.toml's [train] cv_folds
+    # the comparison scores the held-out split (the paper's protocol); the cross-validation of `vpi-sumo
+    # train` trains every model five more times for a figure the paper does not report, so it is opt-in
+    cv_folds: int = 0
+    reuse_models: bool = False  # True: use DIR/models from an earlier run instead of training
     baselines: tuple[str, ...] | None = None  # None: dataset1.toml's [train] models
     quick: bool = False
     configs_dir: Path = PAPER_CONFIGS
@@ -133,7 +135,7 @@ class Plan:
     @classmethod
     def make(cls, out: Path, *, quick: bool = False, datasets: Sequence[str] | None = None,
              counts: dict[str, int] | None = None, configs_dir: Path | None = None,
-             baselines: Sequence[str] | None = None) -> Plan:
+             baselines: Sequence[str] | None = None, cv_folds: int = 0, reuse_models: bool = False) -> Plan:
         chosen = tuple(datasets) if datasets else DATASETS
         for d in chosen:
             if d not in DATASETS:
@@ -141,13 +143,15 @@ class Plan:
         for b in baselines or ():
             if b not in SUPERVISED:
                 raise InputError(f"--baselines: unknown baseline '{b}' (known: {', '.join(SUPERVISED)})")
+        if cv_folds < 0 or cv_folds == 1:
+            raise InputError(f"--cv-folds: use 0 (skip) or at least 2, got {cv_folds}")
         plan = cls(out=out, datasets=chosen, quick=quick, configs_dir=configs_dir or PAPER_CONFIGS,
-                   baselines=tuple(baselines) if baselines else None)
+                   baselines=tuple(baselines) if baselines else None, cv_folds=cv_folds,
+                   reuse_models=reuse_models)
         if quick:
             plan.counts = dict(QUICK_COUNTS)
             plan.alphas = QUICK_ALPHAS
             plan.model_overrides = {k: dict(v) for k, v in QUICK_MODEL_OVERRIDES.items()}
-            plan.cv_folds = 0
         plan.counts.update(counts or {})
         for name, n in plan.counts.items():
             if n < 1:
@@ -186,7 +190,7 @@ def train_baselines(plan: Plan, workers: int, log: Callable[[str], None]) -> dic
     if not names:
         raise InputError("train.models: none of the selected baselines is listed")
     seed = int(train.get("seed", config.seed))
-    folds = plan.cv_folds if plan.cv_folds is not None else int(train.get("cv_folds", 5))
+    folds = plan.cv_folds
     overrides = {k: v for k, v in plan.model_overrides.items() if k in names}
     check_ready(names, overrides)
     samples = collect_buffers(config, workers)
@@ -194,6 +198,20 @@ def train_baselines(plan: Plan, workers: int, log: Callable[[str], None]) -> dic
     log(f"Dataset 1: {len(samples)} buffers collected ({missing} scenarios without a trigger)")
     metrics, table = train_and_save(samples, plan.out, names, overrides, seed, folds, log=log)
     log(table)
+    return metrics
+
+
+def saved_models(out: Path) -> dict[str, Any]:
+    """``DIR/models/metrics.json`` of an earlier training (its split and the models it saved)."""
+    path = out / "models" / "metrics.json"
+    try:
+        metrics = json.loads(path.read_text())
+        if not isinstance(metrics["split"]["test"], list) or not isinstance(metrics["models"], dict):
+            raise TypeError("no split or models")
+    except FileNotFoundError:
+        raise InputError(f"{path}: not found (--reuse-models needs an earlier training in this --out)") from None
+    except (OSError, ValueError, KeyError, TypeError):
+        raise InputError(f"{path}: not a metrics file of 'vpi-sumo train' (no split or models)") from None
     return metrics
 
 
@@ -252,7 +270,7 @@ def check_out(plan: Plan, overwrite: bool) -> None:
     if overwrite:
         return
     taken = [f for f in plan.folders() if (f / "episodes.csv").exists()]
-    if "dataset1" in plan.datasets and (out / "models" / "metrics.json").exists():
+    if "dataset1" in plan.datasets and not plan.reuse_models and (out / "models" / "metrics.json").exists():
         taken.insert(0, out / "models")
     if taken:
         raise InputError(f"--out {out}: already holds results ({taken[0]}); choose another --out or "
@@ -275,7 +293,7 @@ def run_reproduction(plan: Plan, *, workers: int = 1, overwrite: bool = False, p
         configs[NO_PEDESTRIAN] = read_paper_config(NO_PEDESTRIAN, plan.configs_dir,
                                                    count=plan.counts.get("dataset3"))
     plan.out.mkdir(parents=True, exist_ok=True)
-    started = dt.datetime.now(dt.timezone.utc)
+    started = dt.datetime.now(dt.UTC)
     t0 = time.perf_counter()
     results: list[StageResult] = []
     sweep = {"workers": workers, "overwrite": overwrite, "progress": progress, "log": log}
@@ -285,11 +303,15 @@ def run_reproduction(plan: Plan, *, workers: int = 1, overwrite: bool = False, p
         split: dict[str, Any] = {}
 
         def train(stage: StageResult) -> None:
-            metrics = train_baselines(plan, workers, log)
-            split.update(metrics["split"], models=sorted(metrics["models"]))
+            metrics = saved_models(plan.out) if plan.reuse_models else train_baselines(plan, workers, log)
+            models = sorted(m for m in metrics["models"] if m in (plan.baselines or SUPERVISED))
+            split.update(metrics["split"], models=models)
+            if plan.reuse_models:
+                log(f"train: reusing {', '.join(models)} from {plan.out / 'models'}")
             stage.folder = str(plan.out / "models")
             stage.episodes = len(split["train"]) + len(split["test"])
-            stage.detail = f"{len(split['train'])} train / {len(split['test'])} test scenarios"
+            stage.detail = f"{len(split['train'])} train / {len(split['test'])} test scenarios" + (
+                ", models reused" if plan.reuse_models else "")
 
         def run_d1(stage: StageResult) -> None:
             cfg = _subset(d1, methods=[m.name for m in d1.methods if m.reasoner not in SUPERVISED])
@@ -664,17 +686,43 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--datasets", help="comma-separated subset of dataset1,dataset2,dataset3 (default: all)")
     p.add_argument("--baselines", help=f"comma-separated subset of {','.join(SUPERVISED)} to train and run "
                    "(default: dataset1.toml's [train] models)")
+    p.add_argument("--cv-folds", type=int, default=0,
+                   help="also cross-validate the baselines with this many folds (default 0: the held-out "
+                        "split only, as in the paper)")
+    p.add_argument("--reuse-models", action="store_true",
+                   help="use the baselines already trained in DIR/models instead of training them again")
     p.add_argument("--configs", type=Path, help=f"folder of the paper configs (default: {PAPER_CONFIGS})")
     p.add_argument("--overwrite", action="store_true", help="replace results already in DIR")
+    p.add_argument("--compare-only", action="store_true",
+                   help="run nothing: rewrite DIR/paper_comparison.md + .csv from the results folders in DIR")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
     p.set_defaults(func=cmd_reproduce)
 
 
+def recompare(out: Path) -> tuple[Path, Path]:
+    """Rewrite the comparison of an earlier reproduction from its results folders (no simulation)."""
+    if not out.is_dir():
+        raise InputError(f"--out {out}: results folder not found")
+    record = out / "reproduce.json"
+    try:
+        info = json.loads(record.read_text())
+    except FileNotFoundError:
+        raise InputError(f"{record}: not found (written by 'vpi-sumo reproduce')") from None
+    except (OSError, ValueError) as exc:
+        raise InputError(f"{record}: unreadable ({exc})") from None
+    info["stages"] = [s for s in info.get("stages", []) if s.get("name") != "comparison"]
+    return write_comparison(out, comparison_rows(out), info)
+
+
 def cmd_reproduce(args: argparse.Namespace) -> int:
+    if args.compare_only:
+        md, csv = recompare(args.out)
+        print(f"comparison -> {md}, {csv}")
+        return 0
     datasets = [d.strip() for d in args.datasets.split(",") if d.strip()] if args.datasets else None
     baselines = [b.strip() for b in args.baselines.split(",") if b.strip()] if args.baselines else None
     plan = Plan.make(args.out, quick=args.quick, datasets=datasets, configs_dir=args.configs,
-                     baselines=baselines)
+                     baselines=baselines, cv_folds=args.cv_folds, reuse_models=args.reuse_models)
     rep = run_reproduction(plan, workers=args.workers, overwrite=args.overwrite, progress=not args.quiet)
     print()
     print(summary_table(rep))
