@@ -41,17 +41,22 @@ def server():
 
 
 def server_cfg(srv: LocalLlamaServer, **kw) -> dict:
-    cfg = {"base_url": srv.base_url, "model": "smollm2-135m", "max_tokens": 160, "temperature": 0.0,
+    cfg = {"base_url": srv.base_url, "model": "smollm2-135m", "max_tokens": 120, "temperature": 0.0,
            "reasoning_effort": None, "timeout_s": 240.0, "retries": 0}
     cfg.update(kw)
     return cfg
 
 
+KEEP = {"yielding_senior", "non_yielding_adult"}
+
+
+def excluded() -> list[str]:
+    return [e.name for e in load_exemplars() if e.name not in KEEP]
+
+
 def few_shot(srv: LocalLlamaServer, **server_kw):
-    keep = {"yielding_senior", "non_yielding_adult"}
-    exclude = [e.name for e in load_exemplars() if e.name not in keep]
     return make(REASONERS, "reasoner", "few_shot",
-                {**COMPACT, "exclude_exemplars": exclude, "server": server_cfg(srv, **server_kw)})
+                {**COMPACT, "exclude_exemplars": excluded(), "server": server_cfg(srv, **server_kw)})
 
 
 def test_few_shot_over_the_real_server(server, tmp_path):
@@ -95,6 +100,8 @@ def test_refused_server_is_the_fallback():
 
 
 def test_closed_loop_episode_through_the_openai_backend(server, tmp_path):
+    # the same two exemplars as above, so the server re-uses the cached prefix; 40 tokens usually truncate the
+    # tiny model's answer, which exercises the fallback being counted in episodes.csv and the log
     if not SMOKE.is_file():
         pytest.skip(f"no scenario file {SMOKE}")
     cfg = tmp_path / "server.toml"
@@ -105,23 +112,26 @@ seed = 1
 network = "signalised"
 [scenarios]
 file = "{SMOKE}"
+[perception]
+max_triggers = 1
 [methods]
-run = ["zero_shot_http"]
-[methods.zero_shot_http]
-reasoner = "zero_shot"
+run = ["few_shot_http"]
+[methods.few_shot_http]
+reasoner = "few_shot"
 vision = "builtin"
 controller = "tiered"
-[methods.zero_shot_http.options]
+[methods.few_shot_http.options]
 backend = "openai"
 kinematic_rate_hz = 2.0
 max_kinematic_rows = 3
 kinematic_decimals = 1
+exclude_exemplars = {json.dumps(excluded())}
 [servers.reasoning]
 base_url = "{server.base_url}"
 model = "smollm2-135m"
-max_tokens = 120
+max_tokens = 40
 temperature = 0.0
-timeout_s = 240.0
+timeout_s = 300.0
 retries = 0
 [output]
 frames = false
@@ -131,12 +141,12 @@ trajectories = false
     assert main(["run", str(cfg), "--out", str(out), "--limit", "1", "--quiet"]) == 0
     with open(out / "episodes.csv", newline="") as fh:
         rows = list(csv.DictReader(fh))
-    assert len(rows) == 1 and rows[0]["method"] == "zero_shot_http" and not rows[0]["error"]
+    assert len(rows) == 1 and rows[0]["method"] == "few_shot_http" and not rows[0]["error"]
     assert rows[0]["triggered"] == "1"
     lines = [json.loads(line) for line in (out / "decisions.jsonl").read_text().splitlines() if line.strip()]
     assert lines, "no reasoning call was logged"
     rec = lines[0]
-    assert rec["method"] == "zero_shot_http" and rec["backend"] == "openai" and rec["model"]
+    assert rec["method"] == "few_shot_http" and rec["backend"] == "openai" and rec["model"]
     assert rec["prompt_digest"] and rec["prompt_tokens"] and (rec["raw_answer"] or rec["fallback"])
     # episodes.csv counts the fallback exactly when the decision log has one
     assert int(rows[0]["fallback"]) == int(any(r["fallback"] for r in lines))
