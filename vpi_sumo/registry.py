@@ -13,6 +13,18 @@ from typing import Any
 
 from vpi_sumo.errors import InputError
 
+
+class Configurable:
+    """A part chosen by name in a config: built from one merged dict (``default_config()`` + overrides)."""
+
+    def __init__(self, config: dict[str, Any]) -> None:
+        self.config = config
+
+    @classmethod
+    def default_config(cls) -> dict[str, Any]:
+        return {}
+
+
 REASONERS: dict[str, str] = {
     "rule_based": "vpi_sumo.reasoning.rule_based:RuleBasedReasoner",
     "oracle": "vpi_sumo.reasoning.oracle:OracleReasoner",

@@ -9,9 +9,10 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
-from typing import Any, Literal
+from typing import Literal
 
 from vpi_sumo.records import Decision
+from vpi_sumo.registry import Configurable
 
 Mode = Literal["AUTOPILOT", "EMERGENCY"]
 
@@ -45,13 +46,7 @@ class ControlCommand:
     resume_reason: str = ""  # "spatial" | "temporal" | "behavioral"
 
 
-class Controller(ABC):
-    def __init__(self, config: dict[str, Any]) -> None:
-        self.config = config
-
-    @classmethod
-    def default_config(cls) -> dict[str, Any]:
-        return {}
+class Controller(Configurable, ABC):
 
     @abstractmethod
     def reset(self) -> None:

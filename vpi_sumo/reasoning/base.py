@@ -9,11 +9,12 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
-from typing import Any, ClassVar
+from typing import ClassVar
 
 import numpy as np
 
 from vpi_sumo.records import AgeGroup, Decision, Description, Intent, TrajectoryBuffer
+from vpi_sumo.registry import Configurable
 
 
 @dataclass(frozen=True)
@@ -46,7 +47,7 @@ class ReasonerInput:
     vision_error: str | None = None
 
 
-class Reasoner(ABC):
+class Reasoner(Configurable, ABC):
     """Decides once per trigger whether the pedestrian will yield, and infers the age group."""
 
     #: True only for the oracle: the loop then passes ground truth.
@@ -54,12 +55,6 @@ class Reasoner(ABC):
     #: True when the reasoner wants the front-camera frame itself (not just a description).
     needs_frame: ClassVar[bool] = False
 
-    def __init__(self, config: dict[str, Any]) -> None:
-        self.config = config
-
-    @classmethod
-    def default_config(cls) -> dict[str, Any]:
-        return {}
 
     @abstractmethod
     def decide(self, inp: ReasonerInput) -> Decision:

@@ -234,33 +234,6 @@ class Hesitate(Behaviour):
             self._stand(seen.dt)
 
 
-class FalseStart(Behaviour):
-    """Steps off the curb (`step_out_m`), then retreats to the sidewalk and waits for the ego to pass."""
-
-    name = "false_start"
-
-    def _advance(self, seen: EgoSeen) -> None:
-        out = min(self.marks.p_curb + self.params.get("step_out_m", 1.0), self._limit())
-        if self._state == "start":
-            self.phase = "wait"
-            self._stand(seen.dt)
-            if self._go_now(seen, self.v_walk, self.onset_s):
-                self._state = "out"
-            return
-        if self._state == "out":
-            self.phase = "approach"
-            if self._walk_to(out, seen.dt):
-                self._state = "back"
-            return
-        if self._state == "back":
-            self.phase = "retreat"
-            if self._walk_to(self.marks.p_curb - 0.5, seen.dt):
-                self._state = "waiting"
-                self.facing_forward = True
-            return
-        self._cross_after_pass(seen)
-
-
 class StopMid(Behaviour):
     """Crosses and stops mid-crossing for `stop_s`: non-yielding stops inside the ego's corridor; yielding stops
     just before it (e.g. at the centre line) and only goes on once the ego has passed."""
@@ -296,13 +269,16 @@ class StopMid(Behaviour):
         self._move_toward(self.v_walk, seen.dt)
 
 
-class Reverse(Behaviour):
-    """Starts across like a crosser, turns round before the corridor and walks back to the sidewalk."""
+class _OutAndBack(Behaviour):
+    """Shared script of false starts and reversals: stand, go out past the curb by `step_out_m` (never into
+    the corridor), walk back to `back_m` behind the curb, then wait for the ego to pass."""
 
-    name = "reverse"
+    default_step_out = 1.0
+    back_m = 0.5
+    out_phase = "approach"
 
     def _advance(self, seen: EgoSeen) -> None:
-        out = min(self.marks.p_curb + self.params.get("step_out_m", 1.8), self._limit())
+        out = min(self.marks.p_curb + self.params.get("step_out_m", self.default_step_out), self._limit())
         if self._state == "start":
             self.phase = "wait"
             self._stand(seen.dt)
@@ -310,17 +286,32 @@ class Reverse(Behaviour):
                 self._state = "out"
             return
         if self._state == "out":
-            self.phase = "cross"
+            self.phase = self.out_phase
             if self._walk_to(out, seen.dt):
                 self._state = "back"
             return
         if self._state == "back":
             self.phase = "retreat"
-            if self._walk_to(max(0.0, self.marks.p_curb - 1.0), seen.dt):
+            if self._walk_to(max(0.0, self.marks.p_curb - self.back_m), seen.dt):
                 self._state = "waiting"
                 self.facing_forward = True
             return
         self._cross_after_pass(seen)
+
+
+class FalseStart(_OutAndBack):
+    """Steps off the curb (`step_out_m`), then retreats to the sidewalk and waits for the ego to pass."""
+
+    name = "false_start"
+
+
+class Reverse(_OutAndBack):
+    """Starts across like a crosser, turns round before the corridor and walks back to the sidewalk."""
+
+    name = "reverse"
+    default_step_out = 1.8
+    back_m = 1.0
+    out_phase = "cross"
 
 
 SCRIPTS: dict[str, type[Behaviour]] = {

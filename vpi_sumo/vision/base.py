@@ -3,20 +3,14 @@
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from typing import Any
 
 import numpy as np
 
 from vpi_sumo.records import Description
+from vpi_sumo.registry import Configurable
 
 
-class VisionDescriber(ABC):
-    def __init__(self, config: dict[str, Any]) -> None:
-        self.config = config
-
-    @classmethod
-    def default_config(cls) -> dict[str, Any]:
-        return {}
+class VisionDescriber(Configurable, ABC):
 
     @abstractmethod
     def describe(self, image: np.ndarray) -> Description:
