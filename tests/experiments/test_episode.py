@@ -156,3 +156,12 @@ def test_no_pedestrian_baseline_never_triggers(runner_factory) -> None:
     row = runner_factory(cfg).run(cfg.scenarios[0], "oracle").row
     assert row["triggered"] == 0 and row["braked"] == 0
     assert row["traversal_time_s"] == pytest.approx(8.3, abs=0.1)
+
+
+def test_buffer_starts_at_the_scripted_start_without_a_placement_jump(runner_factory) -> None:
+    sc = {"id": "jump", "seed": 3, "behaviour": "wait", "intent": "yielding", "start_along_m": 3.0}
+    cfg = make_config([sc], ["oracle"])
+    out = runner_factory(cfg).run(cfg.scenarios[0], "oracle")
+    states = out.buffer.states
+    speeds = [(s.ped_vx ** 2 + s.ped_vy ** 2) ** 0.5 for s in states]
+    assert max(speeds) < 3.0  # a walking pedestrian; SUMO's spawn point would show as a jump of 18+ m/s

@@ -302,6 +302,7 @@ class EpisodeWorld:
             self._add_bystanders(scenario.bystanders, scenario.seed)
         self.step()  # inserts the ego and the pedestrian
         self.move_target(x0, y0)
+        self.step()  # the puppet is at its start before the first reading (no jump from SUMO's spawn point)
         if EGO_ID not in sim.vehicle.getIDList():
             raise EpisodeError("the ego vehicle could not be inserted")
         self._collided = False
