@@ -130,3 +130,20 @@ def test_slower_age_groups_start_slower() -> None:
         return (end - start) * DT
 
     assert time_to_speed("child") < time_to_speed("adult") < time_to_speed("senior")
+
+
+@pytest.mark.parametrize("name", ["cross", "dash", "stop_mid", "hesitate"])
+def test_non_yielding_pedestrian_takes_the_gap_a_stopping_ego_offers(name: str) -> None:
+    """A non-yielding pedestrian goes once the ego slows down for them, instead of waiting for ever."""
+    params = {**PARAMS[name], "stop_in_corridor": 1.0} if name in ("stop_mid", "hesitate") else PARAMS[name]
+    b = make_behaviour(name, MARKS, speed=1.4, age_group="adult", gap_s=1.0, params=params)
+    for i in range(int(20 / DT)):  # the ego stands 30 m away: never within the timing gate
+        m = b.step(EgoSeen(i * DT, DT, math.inf, False, slowing=True))
+    assert m.progress >= MARKS.p_enter
+
+
+def test_yielding_pedestrian_still_waits_for_a_stopped_ego_to_pass() -> None:
+    b = make_behaviour("wait", MARKS, speed=1.4, age_group="adult", gap_s=1.0, params={"go_after_pass": 1.0})
+    for i in range(int(20 / DT)):
+        m = b.step(EgoSeen(i * DT, DT, math.inf, False, slowing=True))
+    assert m.progress < MARKS.p_enter - YIELD_MARGIN_M + 1e-9

@@ -50,6 +50,7 @@ STRIDE_M = 1.4  # one gait cycle (two steps) per 1.4 m walked: drives the render
 TRACK_S = 3.0  # seconds of pedestrian track drawn in the top-down view
 END_MARGIN_M = 5.0  # run on this far past the traversal window before ending
 EGO_LENGTH_M, EGO_WIDTH_M = 4.6, 1.9  # routes/ego.rou.xml vType "ego"
+SLOWING_FRACTION = 0.7  # pedestrians see the ego as slowing for them below 70 % of its approach speed
 REMOTE_SPOT = (-140.0, 8.5)  # west arm, north sidewalk, 140 m from the junction: the no-pedestrian baseline
 
 
@@ -165,6 +166,7 @@ class EpisodeRunner:
         conflict_s = g.conflict_s
         pass_s = conflict_s + half_w + EGO_LENGTH_M
         ego_start_s = g.ego_start_s
+        slowing_speed = SLOWING_FRACTION * sc.ego_speed_mps
         project = g.ego_path.project
         point_at = g.walk_path.point_at
         est_update = est.update
@@ -256,7 +258,7 @@ class EpisodeRunner:
             # the pedestrian's script sees the ego (it is part of the simulated world, not of perception)
             to_conflict = conflict_s - ego_s
             motion = behaviour_step(EgoSeen(t, dt, to_conflict / ev if to_conflict >= 0 and ev >= 0.05
-                                            else math.inf, ego_s > pass_s))
+                                            else math.inf, ego_s > pass_s, ev < slowing_speed))
             progress = motion.progress
             walked += abs(progress - prev_progress)
             prev_progress = progress

@@ -41,6 +41,7 @@ class EgoSeen:
     dt: float
     tta: float  # ego time to arrive at the conflict point (s); inf when stopped or passed
     passed: bool  # the ego's rear has passed the conflict point
+    slowing: bool = False  # the ego is clearly below its approach speed (it is braking or has stopped)
 
 
 @dataclass(frozen=True)
@@ -87,8 +88,10 @@ class Behaviour:
         return dist / max(speed, 1e-3) + onset_s / 2.0
 
     def _go_now(self, seen: EgoSeen, speed: float, onset_s: float) -> bool:
-        """Non-yielding timing: leave so that the corridor is reached `gap_s` before the ego arrives."""
-        return seen.tta <= self._time_to_corridor(speed, onset_s) + self.gap_s
+        """Non-yielding timing: leave so that the corridor is reached `gap_s` before the ego arrives - or at
+        once when the ego slows down for them (a pedestrian set on crossing takes the gap a braking car
+        offers; without this a stopped ego and a waiting pedestrian would deadlock)."""
+        return seen.slowing or seen.tta <= self._time_to_corridor(speed, onset_s) + self.gap_s
 
     def _walk_to(self, target: float, dt: float, speed: float | None = None) -> bool:
         """Walk forward (or back) toward `target`; True once there."""

@@ -34,7 +34,7 @@ class GenerateSpec:
     routes: dict[str, float] = field(default_factory=lambda: {"straight": 1.0})
     ego_speed_kmh: tuple[float, float] = (25.0, 35.0)
     ped_speed_mps: tuple[float, float] | None = None  # None: by age group (WALK_SPEED_RANGE)
-    gap_s: tuple[float, float] = (0.8, 2.5)
+    gap_s: tuple[float, float] = (0.5, 1.8)  # after the trigger: the ego is ~1.8-1.9 s away when it fires
     ego_start_m: tuple[float, float] = (55.0, 80.0)
     occluder_prob: float = 0.0
     bystanders: tuple[int, int] = (0, 0)
