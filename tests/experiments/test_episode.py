@@ -9,9 +9,9 @@ import pytest
 
 from vpi_sumo.experiments.config import config_from_dict
 from vpi_sumo.experiments.episode import EpisodeRunner
+from vpi_sumo.simulation.network import load_layout
 from vpi_sumo.simulation.scenario import BEHAVIOURS, intent_for
 from vpi_sumo.simulation.world import EpisodeWorld, SumoSession
-from vpi_sumo.simulation.network import load_layout
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -144,7 +144,7 @@ def test_commanded_deceleration_is_exact_up_to_1g() -> None:
             world.command_ego(max(0.0, speeds[-1] - decel * 0.05))
             world.step()
             speeds.append(world.ego_read()[2])
-        diffs = [(a - b) / 0.05 for a, b in zip(speeds[:-1], speeds[1:])]
+        diffs = [(a - b) / 0.05 for a, b in zip(speeds[:-1], speeds[1:], strict=True)]
         assert all(d == pytest.approx(decel, abs=1e-6) for d in diffs[:-1])
     finally:
         session.close()

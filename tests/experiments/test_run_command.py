@@ -44,7 +44,7 @@ def test_smoke_writes_every_output(smoke_runs: Path) -> None:
         assert len(steps) > 100
         assert {"time", "veh_x", "ped_x", "distance", "mode", "tier", "decel_cmd", "ttc"} <= set(steps[0])
         times = [float(s["time"]) for s in steps]
-        assert all(b - a == pytest.approx(0.05) for a, b in zip(times, times[1:]))
+        assert all(b - a == pytest.approx(0.05) for a, b in zip(times[:-1], times[1:], strict=True))
     manifest = json.loads((out / "manifest.json").read_text())
     assert manifest["versions"]["eclipse-sumo"] and manifest["episodes"] == 20
     assert manifest["seeds"]["scenarios"]["smoke-01"] == 101

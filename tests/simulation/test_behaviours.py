@@ -59,7 +59,8 @@ VARIANTS = [(b, PARAMS[b]) for b in BEHAVIOURS] + [
 @pytest.mark.parametrize("age", ["child", "adult", "senior"])
 @pytest.mark.parametrize("stop_for_s", [0.0, 6.0])
 def test_label_matches_outcome(name: str, params: dict[str, float], age: str, stop_for_s: float) -> None:
-    trace = run(name, params, age=age, stop_for_s=stop_for_s, speed={"child": 1.5, "adult": 1.4, "senior": 1.0}[age])
+    speed = {"child": 1.5, "adult": 1.4, "senior": 1.0}[age]
+    trace = run(name, params, age=age, stop_for_s=stop_for_s, speed=speed)
     expected = intent_for(name, params)
     marks = MARKS if name != "walk_along" else PathMarks(10.0, math.inf, math.inf, 40.0)
     assert ("non_yielding" if entered_ahead(trace, marks) else "yielding") == expected

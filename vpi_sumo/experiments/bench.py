@@ -57,8 +57,8 @@ def _phase(pool: ProcessPoolExecutor, n: int, workers: int, closed_loop: bool) -
     return time.perf_counter() - start, sum(s for _, s in results)
 
 
-def run_bench(*, episodes: int = 200, workers: int = 2, method: str = "rule_based", config_path: Path | None = None,
-              repeats: int = 3) -> dict[str, float]:
+def run_bench(*, episodes: int = 200, workers: int = 2, method: str = "rule_based",
+              config_path: Path | None = None, repeats: int = 3) -> dict[str, float]:
     config = load_config(config_path) if config_path else bench_config(episodes, method)
     config.output["frames"] = False
     config.scenarios = config.scenarios[:episodes]
@@ -81,7 +81,8 @@ def run_bench(*, episodes: int = 200, workers: int = 2, method: str = "rule_base
     a, b = statistics.median(alone), statistics.median(loop)
     per_a, per_b = a / steps_a * workers * 1e6, b / steps_b * workers * 1e6
     figures = {"episodes": n, "workers": workers, "sumo_alone_s": a, "closed_loop_s": b, "ratio": b / a,
-               "steps_alone": steps_a, "steps_loop": steps_b, "us_per_step_alone": per_a, "us_per_step_loop": per_b,
+               "steps_alone": steps_a, "steps_loop": steps_b, "us_per_step_alone": per_a,
+               "us_per_step_loop": per_b,
                "ratio_per_step": per_b / per_a, "worker_start_s": spawn_s}
     print(f"vpi-sumo bench: {n} episodes, {workers} workers, method {config.methods[0].name}, "
           f"median of {repeats} alternating runs")

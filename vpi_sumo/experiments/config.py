@@ -7,11 +7,10 @@ or a missing file is an `InputError` naming the field (``section.key``) or the f
 from __future__ import annotations
 
 import copy
+import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
-
-import tomllib
 
 from vpi_sumo.errors import InputError
 from vpi_sumo.evaluation.metrics import metrics_config

@@ -375,8 +375,9 @@ class EpisodeRunner:
         # the rule-based baseline predicts from whether its rule fired after the trigger; others, first decision
         pred_intent = predicted_intent(parts.controller, out.first_decision)
         pred_age = out.first_decision.age_group if out.first_decision else None
-        m = compute_episode_metrics(out.steps, intent=sc.intent, pred_intent=pred_intent, nominal_speed=sc.ego_speed_mps,
-                                    collision=collision, config=self.config.metrics)
+        m = compute_episode_metrics(out.steps, intent=sc.intent, pred_intent=pred_intent,
+                                    nominal_speed=sc.ego_speed_mps, collision=collision,
+                                    config=self.config.metrics)
         alpha = parts.controller.alpha
         outcome = _outcome_intent(out.steps)
         out.row.update({

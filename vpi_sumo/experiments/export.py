@@ -33,7 +33,8 @@ def export_sumocfg(config: ExperimentConfig, scenario_id: str, method: str | Non
     session = SumoSession()
     try:  # build the scenario once to get its geometry (paths, the occluder)
         world = EpisodeWorld(session, layout, sc, net_file=config.network, step_length=config.step_length,
-                             sumo_seed=sc.seed % 2**31, corridor_half_width=config.perception["corridor_half_width_m"],
+                             sumo_seed=sc.seed % 2**31,
+                             corridor_half_width=config.perception["corridor_half_width_m"],
                              native_yielding=bool(config.simulation["native_yielding"]))
         g = world.geometry
     finally:

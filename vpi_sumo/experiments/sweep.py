@@ -160,8 +160,9 @@ def run_sweep(config: ExperimentConfig, out_dir: Path, *, workers: int = 1, over
     prepare_out_dir(out_dir, overwrite)
     validate_methods(config)
     preflight(config)
-    tasks = [(i, sc, m.name) for i, (sc, m) in enumerate((sc, m) for sc in config.scenarios for m in config.methods)]
-    started = dt.datetime.now(dt.timezone.utc)
+    pairs = [(sc, m.name) for sc in config.scenarios for m in config.methods]
+    tasks = [(i, sc, method) for i, (sc, method) in enumerate(pairs)]
+    started = dt.datetime.now(dt.UTC)
     for sub in ("trajectories", "frames") + (("animations",) if config.output["animation_every"] else ()):
         (out_dir / sub).mkdir(parents=True, exist_ok=True)
     partial = out_dir / "episodes.partial.csv"
@@ -298,7 +299,7 @@ def write_manifest(out_dir: Path, config: ExperimentConfig, started: dt.datetime
         "episodes": episodes,
         "errors": errors,
         "started": started.isoformat(timespec="seconds"),
-        "finished": dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds"),
+        "finished": dt.datetime.now(dt.UTC).isoformat(timespec="seconds"),
         "wall_s": round(wall, 3),
     }
     (out_dir / "manifest.json").write_text(json.dumps(manifest, indent=2, default=_json_default))

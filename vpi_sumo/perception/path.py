@@ -40,7 +40,7 @@ class Polyline:
     def project(self, x: float, y: float) -> PathPoint:
         # plain Python over the few segments of a lane chain: several times faster than numpy per call
         best = None
-        for i, (ax, ay, sx, sy, ln, cum) in enumerate(self._segs):
+        for i, (ax, ay, sx, sy, ln, _) in enumerate(self._segs):
             u = ((x - ax) * sx + (y - ay) * sy) / (ln * ln)
             u = 0.0 if u < 0.0 else 1.0 if u > 1.0 else u
             fx, fy = ax + sx * u, ay + sy * u

@@ -61,7 +61,8 @@ def cmd_render(args: argparse.Namespace) -> int:
         runner.close()
     snap = out.row.get("snapshot")
     if snap is None:
-        raise InputError(f"--at: the episode ended before {args.at} s (at {out.n_steps * config.step_length:.2f} s)")
+        ended = out.n_steps * config.step_length
+        raise InputError(f"--at: the episode ended before {args.at} s (at {ended:.2f} s)")
     args.out.parent.mkdir(parents=True, exist_ok=True)
     written = []
     if args.view in ("front", "both"):

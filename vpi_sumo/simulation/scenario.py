@@ -45,7 +45,8 @@ AMBIGUITY_BEHAVIOURS: dict[str, dict[str, tuple[str, ...]]] = {
 # Body height ranges by age group (m), as drawn by the renderer (issue 3; child 1.1-1.4, adult 1.6-1.9,
 # senior 1.55-1.8). Walking speed ranges (m/s) follow common pedestrian-speed studies: children and seniors
 # walk slower on average than adults.
-HEIGHT_RANGE: dict[str, tuple[float, float]] = {"child": (1.10, 1.40), "adult": (1.60, 1.90), "senior": (1.55, 1.80)}
+HEIGHT_RANGE: dict[str, tuple[float, float]] = {
+    "child": (1.10, 1.40), "adult": (1.60, 1.90), "senior": (1.55, 1.80)}
 WALK_SPEED_RANGE: dict[str, tuple[float, float]] = {"child": (1.1, 1.7), "adult": (1.2, 1.7), "senior": (0.8, 1.2)}
 
 

@@ -244,7 +244,8 @@ def _on_pedestrian_ground(sim: Any, layout: TownLayout, x: float, y: float, tole
     return False
 
 
-def _corridor_span(walk: Polyline, ego_path: Polyline, half_width: float, conflict_s: float) -> tuple[float, float]:
+def _corridor_span(walk: Polyline, ego_path: Polyline, half_width: float,
+                   conflict_s: float) -> tuple[float, float]:
     """Progress along the walking path where it is within `half_width` of the ego's path (near the conflict)."""
     inside = []
     steps = int(walk.length / 0.02) + 1
