@@ -3,17 +3,9 @@
 from __future__ import annotations
 
 from vpi_sumo.reasoning.visual import parse_description_text
+from vpi_sumo.vision.text import EXAMPLE_DESCRIPTION
 
-BUILTIN = """Pedestrians: 1
-Location: right side of the road ahead, 12.3 m ahead, 2.1 m right of the vehicle's path
-Proximity: at the curb next to the crosswalk
-Orientation: facing the roadway
-Gaze: toward the vehicle
-Posture: standing
-Gesture: raised hand
-Distractions: phone in hand
-Occlusion: partly hidden behind a parked vehicle
-Demographic: Child"""
+BUILTIN = EXAMPLE_DESCRIPTION
 
 
 def test_builtin_format():

@@ -5,6 +5,7 @@ from hypothesis import strategies as st
 
 from vpi_sumo.records import PedestrianObservation
 from vpi_sumo.vision.text import (
+    EXAMPLE_DESCRIPTION,
     GAZES,
     ORIENTATIONS,
     POSTURES,
@@ -14,16 +15,7 @@ from vpi_sumo.vision.text import (
     parse_description,
 )
 
-EXAMPLE = """Pedestrians: 1
-Location: right side of the road ahead, 12.3 m ahead, 2.1 m right of the vehicle's path
-Proximity: at the curb next to the crosswalk
-Orientation: facing the roadway
-Gaze: toward the vehicle
-Posture: standing
-Gesture: raised hand
-Distractions: phone in hand
-Occlusion: partly hidden behind a parked vehicle
-Demographic: Child"""
+EXAMPLE = EXAMPLE_DESCRIPTION
 
 
 def obs(**kw) -> PedestrianObservation:

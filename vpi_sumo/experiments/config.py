@@ -118,14 +118,19 @@ def _positive(section: dict[str, Any], key: str, where: str, *, upper: float | N
         raise InputError(f"{where}.{key}: must be {bound}, got {v!r}")
 
 
-def load_config(path: Path | str, *, overrides: dict[str, Any] | None = None) -> ExperimentConfig:
-    path = Path(path)
+def read_toml(path: Path, what: str = "config file", hint: str = "") -> dict[str, Any]:
+    """A TOML file as a dict; a missing or malformed file is an InputError naming it."""
     if not path.is_file():
-        raise InputError(f"{path}: config file not found")
+        raise InputError(f"{path}: {what} not found{f' ({hint})' if hint else ''}")
     try:
-        raw = tomllib.loads(path.read_text())
+        return tomllib.loads(path.read_text())
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise InputError(f"{path}: not valid TOML ({exc})") from None
+
+
+def load_config(path: Path | str, *, overrides: dict[str, Any] | None = None) -> ExperimentConfig:
+    path = Path(path)
+    raw = read_toml(path)
     if overrides:
         raw = {**raw, **overrides}
     return config_from_dict(raw, base_dir=path.parent, path=path)

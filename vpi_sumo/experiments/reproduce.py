@@ -26,7 +26,6 @@ import os
 import platform
 import sys
 import time
-import tomllib
 import traceback
 from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, field
@@ -82,16 +81,11 @@ def read_paper_config(name: str, configs_dir: Path | None = None, *, count: int 
     """Load ``experiments/paper/<name>.toml``, optionally scaled to ``count`` scenarios (the generator keeps
     the strata proportions), restricted to ``methods`` and to the α variants ``alphas``, with the supervised
     methods' ``model_dir`` pointed at ``model_dir``."""
-    from vpi_sumo.experiments.config import config_from_dict  # noqa: PLC0415
+    from vpi_sumo.experiments.config import config_from_dict, read_toml  # noqa: PLC0415
 
     configs_dir = configs_dir or PAPER_CONFIGS
     path = configs_dir / f"{name}.toml"
-    if not path.is_file():
-        raise InputError(f"{path}: paper config not found (--configs names the folder holding {name}.toml)")
-    try:
-        raw = tomllib.loads(path.read_text())
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise InputError(f"{path}: not valid TOML ({exc})") from None
+    raw = read_toml(path, "paper config", f"--configs names the folder holding {name}.toml")
     if count is not None:
         gen = raw.get("scenarios", {}).get("generate")
         if not isinstance(gen, dict):

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 import sys
-import tomllib
 from pathlib import Path
 from typing import Any
 
@@ -39,12 +38,9 @@ def vision_server_config(path: Path | None) -> dict[str, Any]:
     """The ``[servers.vision]`` table of an experiment config ({} without a file or table)."""
     if path is None:
         return {}
-    if not path.is_file():
-        raise InputError(f"{path}: config file not found")
-    try:
-        raw = tomllib.loads(path.read_text())
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise InputError(f"{path}: not valid TOML ({exc})") from None
+    from vpi_sumo.experiments.config import read_toml  # noqa: PLC0415
+
+    raw = read_toml(path)
     table = raw.get("servers", {}).get("vision", {})
     if not isinstance(table, dict):
         raise InputError(f"{path}: servers.vision must be a table")

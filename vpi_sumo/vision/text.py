@@ -1,19 +1,8 @@
 """The description text contract shared by the vision describers and the reasoners (paper Sec. 3.2).
 
-The built-in describer writes exactly these "Key: value" lines per pedestrian, nearest first::
-
-    Pedestrians: 1
-    Location: right side of the road ahead, 12.3 m ahead, 2.1 m right of the vehicle's path
-    Proximity: at the curb next to the crosswalk
-    Orientation: facing the roadway
-    Gaze: toward the vehicle
-    Posture: standing
-    Gesture: raised hand
-    Distractions: phone in hand
-    Occlusion: partly hidden behind a parked vehicle
-    Demographic: Child
-
-With several pedestrians each block is preceded by ``Pedestrian N:``; with none the text is ``Pedestrians: 0``.
+The built-in describer writes exactly the "Key: value" lines of ``EXAMPLE_DESCRIPTION`` per pedestrian,
+nearest first. With several pedestrians each block is preceded by ``Pedestrian N:``; with none the text is
+``Pedestrians: 0``.
 ``parse_description`` reads this format and, tolerantly by keywords, the free text of a real vision-language
 model; whatever it cannot find stays empty (unknown).
 """
@@ -23,6 +12,17 @@ from __future__ import annotations
 import re
 
 from vpi_sumo.records import AgeGroup, Description, PedestrianObservation
+
+EXAMPLE_DESCRIPTION = """Pedestrians: 1
+Location: right side of the road ahead, 12.3 m ahead, 2.1 m right of the vehicle's path
+Proximity: at the curb next to the crosswalk
+Orientation: facing the roadway
+Gaze: toward the vehicle
+Posture: standing
+Gesture: raised hand
+Distractions: phone in hand
+Occlusion: partly hidden behind a parked vehicle
+Demographic: Child"""
 
 PROXIMITIES = ("on the crosswalk", "at the curb", "on the sidewalk", "in the roadway")
 ORIENTATIONS = ("facing the roadway", "parallel to the roadway", "facing away from the roadway")
