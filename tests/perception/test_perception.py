@@ -11,14 +11,14 @@ from vpi_sumo.perception.trigger import TriggerState, trigger_fires
 
 def test_state_vector_finite_difference_and_bumper_distance() -> None:
     est = StateEstimator(0.05)
-    s0 = est.update(0.0, (0.0, 0.0), 10.0, 0.0, (3.0, 4.0))
-    s1 = est.update(0.05, (0.0, 0.5), 10.0, 0.0, (2.9, 4.0))
+    s0 = est.update(0.0, 0.0, 0.0, 10.0, 0.0, 3.0, 4.0)
+    s1 = est.update(0.05, 0.0, 0.5, 10.0, 0.0, 2.9, 4.0)
     assert s0[7:9] == (0.0, 0.0) and s0[9] == pytest.approx(5.0)
     assert s1[7] == pytest.approx(-2.0) and s1[8] == pytest.approx(0.0)
     assert s1[3] == pytest.approx(0.0, abs=1e-12) and s1[4] == pytest.approx(10.0)  # heading 0 = north
     buf = est.buffer()
     assert len(buf) == 2 and buf.to_json()["frames"][1]["ped_vx"] == pytest.approx(-2.0)
-    east = StateEstimator(0.05).update(0.0, (0.0, 0.0), 5.0, 90.0, (0.0, 0.0))
+    east = StateEstimator(0.05).update(0.0, 0.0, 0.0, 5.0, 90.0, 0.0, 0.0)
     assert east[3] == pytest.approx(5.0) and east[4] == pytest.approx(0.0, abs=1e-12)
 
 
@@ -55,3 +55,11 @@ def test_polyline_projection_and_intersection() -> None:
     s, off = path.project_many(np.array([2.0, -1.0]), np.array([10.0, -60.0]))
     # the second point lies before the path's start: it projects onto the first point, 1 m to the left
     assert s.tolist() == pytest.approx([60.0, 0.0]) and off.tolist() == pytest.approx([-2.0, 1.0])
+
+
+def test_window_keeps_offsets_and_normals() -> None:
+    path = Polyline([(0, -50), (0, 0), (10, 10), (10, 60)])
+    win = path.window(40.0, 70.0)
+    for x, y in [(2.0, -5.0), (3.0, 5.0), (12.0, 20.0)]:
+        a, b = path.project(x, y), win.project(x, y)
+        assert b.offset == pytest.approx(a.offset) and b.normal_left == pytest.approx(a.normal_left)

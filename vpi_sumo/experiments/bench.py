@@ -58,7 +58,7 @@ def _phase(pool: ProcessPoolExecutor, n: int, workers: int, closed_loop: bool) -
 
 
 def run_bench(*, episodes: int = 200, workers: int = 2, method: str = "rule_based",
-              config_path: Path | None = None, repeats: int = 3) -> dict[str, float]:
+              config_path: Path | None = None, repeats: int = 5) -> dict[str, float]:
     config = load_config(config_path) if config_path else bench_config(episodes, method)
     config.output["frames"] = False
     config.scenarios = config.scenarios[:episodes]

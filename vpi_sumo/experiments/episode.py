@@ -50,6 +50,7 @@ STRIDE_M = 1.4  # one gait cycle (two steps) per 1.4 m walked: drives the render
 TRACK_S = 3.0  # seconds of pedestrian track drawn in the top-down view
 END_MARGIN_M = 5.0  # run on this far past the traversal window before ending
 EGO_LENGTH_M, EGO_WIDTH_M = 4.6, 1.9  # routes/ego.rou.xml vType "ego"
+PROJECTION_WINDOW_M = 40.0
 SLOWING_FRACTION = 0.7  # pedestrians see the ego as slowing for them below 70 % of its approach speed
 REMOTE_SPOT = (-140.0, 8.5)  # west arm, north sidewalk, 140 m from the junction: the no-pedestrian baseline
 
@@ -167,7 +168,8 @@ class EpisodeRunner:
         pass_s = conflict_s + half_w + EGO_LENGTH_M
         ego_start_s = g.ego_start_s
         slowing_speed = SLOWING_FRACTION * sc.ego_speed_mps
-        project = g.ego_path.project
+        # the pedestrian is always near its crosswalk: project onto the path's stretch around the conflict point
+        project = g.ego_path.window(conflict_s - PROJECTION_WINDOW_M, conflict_s + PROJECTION_WINDOW_M).project
         point_at = g.walk_path.point_at
         est_update = est.update
         ego_read = world.ego_read
@@ -201,7 +203,7 @@ class EpisodeRunner:
             in_junction = in_polygon(ex, ey) if use_polygon else lane[0] == ":"
             near_zone = in_junction and (ex - cx) ** 2 + (ey - cy) ** 2 < radius2
             if controller is not None:
-                row = est_update(t, (ex, ey), ev, eh, (px, py))
+                row = est_update(t, ex, ey, ev, eh, px, py)
                 d = row[9]
                 triggered = trig.check(d, in_junction)
                 zone_entry = near_zone and not zone_seen
@@ -297,9 +299,9 @@ class EpisodeRunner:
         hit = bool(np.any((lon >= -EGO_LENGTH_M - PED_RADIUS_M) & (lon <= PED_RADIUS_M)
                           & (np.abs(lat) <= EGO_WIDTH_M / 2 + PED_RADIUS_M)))
         steps = [
-            StepRecord(r[0], StateVector(*r), e[0], e[1], e[2], e[3], ttc, e[4], e[5], abs(float(off)), bool(c),
-                       e[6], e[7])
-            for r, e, ttc, off, c in zip(est.rows, log, ttcs, offsets, in_corridor, strict=True)
+            StepRecord(r[0], StateVector(*r), e[0], e[1], e[2], e[3], ttc, e[4], e[5], off, c, e[6], e[7])
+            for r, e, ttc, off, c in zip(est.rows, log, ttcs, np.abs(offsets).tolist(), in_corridor.tolist(),
+                                         strict=True)
         ]
         return steps, hit
 

@@ -85,6 +85,13 @@ class Polyline:
         _, _, sx, sy, _, _ = self._segs[i]
         return math.degrees(math.atan2(sx, sy)) % 360.0
 
+    def window(self, s_from: float, s_to: float) -> Polyline:
+        """The part of the path between two arc lengths (offsets and normals as on the whole path; arc
+        lengths restart at 0). Projecting onto a short window is cheaper than onto the whole path."""
+        s_from, s_to = max(0.0, s_from), min(self.length, s_to)
+        inner = [tuple(p) for p, c in zip(self.points, self._cum_list, strict=True) if s_from < c < s_to]
+        return Polyline([self.point_at(s_from), *inner, self.point_at(s_to)])
+
     def as_tuples(self) -> tuple[tuple[float, float], ...]:
         return tuple((float(x), float(y)) for x, y in self.points)
 

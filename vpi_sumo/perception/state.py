@@ -24,21 +24,19 @@ class StateEstimator:
         self.rows: list[tuple[float, ...]] = []
         self._prev_ped: tuple[float, float] | None = None
 
-    def update(self, t: float, veh_xy: tuple[float, float], veh_speed: float, veh_heading_deg: float,
-               ped_xy: tuple[float, float]) -> tuple[float, ...]:
+    def update(self, t: float, veh_x: float, veh_y: float, veh_speed: float, veh_heading_deg: float,
+               ped_x: float, ped_y: float) -> tuple[float, ...]:
         """Append s_t and return it as a tuple in `KINEMATIC_FIELDS` order."""
         rad = math.radians(veh_heading_deg)
-        px, py = ped_xy
         prev = self._prev_ped
         if prev is None:
             pvx = pvy = 0.0
         else:
-            pvx = (px - prev[0]) / self.dt
-            pvy = (py - prev[1]) / self.dt
-        self._prev_ped = ped_xy
-        vx, vy = veh_xy
-        row = (t, vx, vy, veh_speed * math.sin(rad), veh_speed * math.cos(rad), px, py, pvx, pvy,
-               math.hypot(vx - px, vy - py))
+            pvx = (ped_x - prev[0]) / self.dt
+            pvy = (ped_y - prev[1]) / self.dt
+        self._prev_ped = (ped_x, ped_y)
+        row = (t, veh_x, veh_y, veh_speed * math.sin(rad), veh_speed * math.cos(rad), ped_x, ped_y, pvx, pvy,
+               math.hypot(veh_x - ped_x, veh_y - ped_y))
         self.rows.append(row)
         return row
 
