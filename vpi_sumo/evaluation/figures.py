@@ -274,8 +274,10 @@ def figure_alpha(df: pd.DataFrame, out: Path) -> Path | None:
         ax.set_title(age.capitalize())
         ax.set_xlabel("α")
         ax.set_xticks(sorted(set(part["alpha"]) | set(paper_rows["alpha"])))
-        ax.set_ylim(bottom=0.0)
         ax.legend(fontsize=8)
+    # one shared scale for every panel (setting only the bottom would freeze it at the first panel's data)
+    rates = pd.concat([table["conflict_rate_pct"], table["paper_conflict_rate_pct"]]).dropna()
+    axes[0][0].set_ylim(0.0, max(10.0, float(rates.max()) * 1.15))
     axes[0][0].set_ylabel("conflict rate (% of episodes)")
     fig.suptitle("Sensitivity of conflicts to the demographic scale α", fontsize=12, fontweight="bold")
     path = out / "alpha_sensitivity.png"
