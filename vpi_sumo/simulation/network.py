@@ -359,26 +359,22 @@ def _load_layout_cached(net_file: Path, mtime_ns: int) -> TownLayout:
     jid = junction.getID()
     cx, cy = junction.getCoord()[:2]
 
-    approach: dict[str, str] = {}
-    exit_: dict[str, str] = {}
-    for edge in junction.getIncoming():
-        if edge.getFunction() or not edge.allows("passenger"):
-            continue
-        fx, fy = edge.getFromNode().getCoord()[:2]
-        arm = arm_of_bearing(bearing(fx - cx, fy - cy))
-        if arm in approach:
-            raise InputError(f"{where}: two roads enter junction '{jid}' from arm {arm} "
-                             f"({approach[arm]}, {edge.getID()})")
-        approach[arm] = edge.getID()
-    for edge in junction.getOutgoing():
-        if edge.getFunction() or not edge.allows("passenger"):
-            continue
-        tx, ty = edge.getToNode().getCoord()[:2]
-        arm = arm_of_bearing(bearing(tx - cx, ty - cy))
-        if arm in exit_:
-            raise InputError(f"{where}: two roads leave junction '{jid}' by arm {arm} "
-                             f"({exit_[arm]}, {edge.getID()})")
-        exit_[arm] = edge.getID()
+    def roads_by_arm(edges, far_node, verb: str) -> dict[str, str]:  # noqa: ANN001
+        """Road edges (not sidewalk-only or internal) keyed by the arm of their far end."""
+        found: dict[str, str] = {}
+        for edge in edges:
+            if edge.getFunction() or not edge.allows("passenger"):
+                continue
+            fx, fy = far_node(edge).getCoord()[:2]
+            arm = arm_of_bearing(bearing(fx - cx, fy - cy))
+            if arm in found:
+                raise InputError(f"{where}: two roads {verb} junction '{jid}' by arm {arm} "
+                                 f"({found[arm]}, {edge.getID()})")
+            found[arm] = edge.getID()
+        return found
+
+    approach = roads_by_arm(junction.getIncoming(), lambda e: e.getFromNode(), "enter")
+    exit_ = roads_by_arm(junction.getOutgoing(), lambda e: e.getToNode(), "leave")
     for arm in ARMS:
         if arm not in approach or arm not in exit_:
             raise InputError(f"{where}: junction '{jid}' has no {'approach' if arm not in approach else 'exit'} "
