@@ -13,6 +13,7 @@ control): the baseline of the speed benchmark.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from dataclasses import dataclass, field
@@ -319,10 +320,8 @@ class EpisodeRunner:
             snap = self._snapshot(world, sc, est, t, cue_model, motion, walked, parts)
             frame = _render_front(self.config, snap)
             if self.config.output["frames"]:
-                n = len(out.decisions) + 1
-                stem = f"{sc.id}__{parts.spec.name}__trigger{n}"
+                stem = f"{sc.id}__{parts.spec.name}__trigger{len(out.decisions) + 1}"
                 out.frames[f"{stem}_front.png"] = frame
-                out.frames[f"{stem}_topdown.png"] = _render_topdown(self.config, snap)
         description: Description | None = None
         vision_error = None
         if parts.describer is not None and frame is not None:
@@ -341,6 +340,12 @@ class EpisodeRunner:
             decision = Decision.conservative(f"model call failed: {exc.kind}: {exc}")
         if not decision.latency_s:
             decision.latency_s = time.perf_counter() - start
+        if frame is not None and self.config.output["frames"]:
+            # the top-down view shows the tier rings of the alpha the decision sets
+            alpha_for = getattr(parts.controller, "alpha_for", None)
+            alpha = alpha_for(decision) if alpha_for and decision.intent == "non_yielding" else snap.alpha
+            top = _render_topdown(self.config, dataclasses.replace(snap, alpha=alpha))
+            out.frames[f"{stem}_topdown.png"] = top
         out.decisions.append(_decision_record(decision, context, parts.spec, description))
         if out.first_decision is None:
             out.first_decision = decision
