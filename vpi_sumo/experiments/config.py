@@ -171,8 +171,7 @@ def config_from_dict(raw: dict[str, Any], *, base_dir: Path, path: Path | None =
     methods = _methods(raw.get("methods"), raw.get("controller", {}), servers, base_dir)
     resolved = copy.deepcopy(raw)
     resolved["experiment"] = {**exp, "network": str(network)}
-    for name in ("perception", "simulation", "metrics", "output"):
-        resolved[name] = locals()[name]
+    resolved.update(perception=perception, simulation=simulation, metrics=metrics, output=output)
     return ExperimentConfig(
         path=path, name=exp["name"], seed=exp["seed"], network=network, step_length=exp["step_length"],
         max_duration_s=exp["max_duration_s"], scenarios=scenarios, methods=methods, perception=perception,

@@ -93,6 +93,14 @@ class Behaviour:
         offers; without this a stopped ego and a waiting pedestrian would deadlock)."""
         return seen.slowing or seen.tta <= self._time_to_corridor(speed, onset_s) + self.gap_s
 
+    def _stand_until_go(self, seen: EgoSeen, then: str, speed: float | None = None,
+                        onset_s: float | None = None) -> None:
+        """Stand and wait; switch to state `then` on the step the non-yielding timing says go."""
+        self.phase = "wait"
+        self._stand(seen.dt)
+        if self._go_now(seen, speed or self.v_walk, onset_s or self.onset_s):
+            self._state = then
+
     def _walk_to(self, target: float, dt: float, speed: float | None = None) -> bool:
         """Walk forward (or back) toward `target`; True once there."""
         v = speed or self.v_walk
@@ -143,10 +151,7 @@ class Cross(Behaviour):
 
     def _advance(self, seen: EgoSeen) -> None:
         if self._state == "start":
-            self.phase = "wait"
-            self._stand(seen.dt)
-            if self._go_now(seen, self.v_walk, self.onset_s):
-                self._state = "go"
+            self._stand_until_go(seen, "go")
         if self._state == "go":
             self.phase = "cross" if self.p >= self.marks.p_curb else "approach"
             self._move_toward(self.v_walk, seen.dt)
@@ -161,10 +166,7 @@ class Dash(Behaviour):
         v = self.params.get("dash_speed_mps", 2.0 * self.v_walk)
         onset = self.params.get("onset_s", 0.2)
         if self._state == "start":
-            self.phase = "wait"
-            self._stand(seen.dt)
-            if self._go_now(seen, v, onset):
-                self._state = "go"
+            self._stand_until_go(seen, "go", v, onset)
         if self._state == "go":
             self.phase = "cross"
             self._move_toward(v, seen.dt, accel=v / onset)
@@ -250,10 +252,7 @@ class StopMid(Behaviour):
     def _advance(self, seen: EgoSeen) -> None:
         stop_at = self._limit() if self.yielding else min(self.marks.p_enter + 0.8, self.marks.p_exit)
         if self._state == "start":
-            self.phase = "wait"
-            self._stand(seen.dt)
-            if self._go_now(seen, self.v_walk, self.onset_s):
-                self._state = "walk"
+            self._stand_until_go(seen, "walk")
             return
         if self._state == "walk":
             self.phase = "cross"
@@ -283,10 +282,7 @@ class _OutAndBack(Behaviour):
     def _advance(self, seen: EgoSeen) -> None:
         out = min(self.marks.p_curb + self.params.get("step_out_m", self.default_step_out), self._limit())
         if self._state == "start":
-            self.phase = "wait"
-            self._stand(seen.dt)
-            if self._go_now(seen, self.v_walk, self.onset_s):
-                self._state = "out"
+            self._stand_until_go(seen, "out")
             return
         if self._state == "out":
             self.phase = self.out_phase
