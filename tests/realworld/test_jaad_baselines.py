@@ -20,8 +20,11 @@ from vpi_sumo.realworld.baselines import (
     BASELINE_METHODS,
     JAAD_METHODS,
     SIM_METHODS,
+    jaad_model_config,
+    run_baselines,
     run_cross_validated,
     subsample,
+    window_steps,
 )
 from vpi_sumo.realworld.calibrate import columns, design, fit_prior
 from vpi_sumo.realworld.ceilings import folds
@@ -95,6 +98,45 @@ def test_jaad_trained_baselines_are_scored_out_of_fold() -> None:
             assert f["n_train_windows"] == expected and f["n_test"] == len(test)
             assert not {videos[i] for i in train} & {videos[i] for i in test}
         assert np.isfinite(res.score).all() and set(np.unique(res.prediction)) <= {0, 1}
+
+
+def test_the_jaad_trained_networks_see_the_windows_own_states() -> None:
+    samples = build_samples(toy_videos(2), "beh", ProtocolConfig())
+    buffers = [w.buffer for w in labelled_windows(samples, KinematicAdapter())]
+    assert {len(b) for b in buffers} == {16} and abs(buffers[0].dt - 1 / 30) < 1e-9
+    assert window_steps(buffers, 0.1) == 6  # frames 0, 3, ..., 15
+    assert window_steps(buffers, 1 / 30) == 16
+    cap = jaad_model_config("capformer", {}, buffers)
+    assert cap == {"steps": 6, "threads": 1}
+    # the user's overrides win; the SVM has no sequence
+    assert jaad_model_config("lstm", {"lstm": {"steps": 40, "hidden": 4}}, buffers) == \
+        {"steps": 40, "hidden": 4, "threads": 1}
+    assert jaad_model_config("svm", {}, buffers) == {}
+    net = make_model("capformer", {**TINY["capformer"], **cap})
+    seqs = net.sequences(buffers[:3])
+    assert seqs.shape == (3, 6, 9) and len(np.unique(seqs[0], axis=0)) > 1  # no repeated padding rows
+
+
+def test_parallel_jobs_give_the_numbers_of_one_process(tmp_path: Path) -> None:
+    samples = build_samples(toy_videos(), "beh", ProtocolConfig())
+    windows = labelled_windows(samples, KinematicAdapter())
+    buffers = [w.buffer for w in windows]
+    y = np.array([int(w.intent == "non_yielding") for w in windows])
+    peds = [(w.video_id, w.ped_id) for w in windows]
+    splits = folds(y, [w.video_id for w in windows], 3, seed=0)
+    _save_tiny_sim_models(tmp_path)
+    from vpi_sumo.realworld.baselines import load_sim_models
+
+    models = load_sim_models(["svm", "lstm", "capformer"], tmp_path / "models")
+    keys = [w.scenario_id for w in windows]
+    runs = [run_baselines(SIM_METHODS, models, JAAD_METHODS, buffers, keys, y, peds, splits, {}, overrides=TINY,
+                          max_train=10, seed=0, workers=workers) for workers in (1, 2)]
+    for method in BASELINE_METHODS:
+        one, two = runs[0][method], runs[1][method]
+        assert np.array_equal(one.prediction, two.prediction), method
+        assert np.array_equal(one.score, two.score), method
+        assert [f["n_train_windows"] for f in one.fit_info] == [f["n_train_windows"] for f in two.fit_info]
+    assert len(runs[1]["capformer_jaad"].fit_info) == 3 and np.isfinite(runs[1]["capformer_sim"].score).all()
 
 
 def _save_tiny_sim_models(folder: Path) -> None:

@@ -24,13 +24,14 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from vpi_sumo.baselines.features import sample_indices
 from vpi_sumo.baselines.models import MODEL_NAMES, BaselineModel, make_model, model_class
 from vpi_sumo.errors import InputError
 from vpi_sumo.records import TrajectoryBuffer
@@ -42,6 +43,8 @@ BASELINE_METHODS: tuple[str, ...] = SIM_METHODS + JAAD_METHODS
 ALIASES: dict[str, tuple[str, ...]] = {m: (f"{m}_sim", f"{m}_jaad") for m in MODEL_NAMES}
 #: default cap on the networks' training windows (one per pedestrian) per fold (0 = every window)
 DEFAULT_MAX_TRAIN = 300
+#: the networks (their input length and threads have JAAD defaults: ``jaad_model_config``)
+SEQUENCE_MODELS: tuple[str, ...] = ("lstm", "capformer")
 #: windows scored per call (the SVM's RBF kernel matrix is chunk x support vectors x 12)
 PREDICT_CHUNK = 256
 
@@ -123,62 +126,199 @@ def subsample(train_idx: np.ndarray, pedestrians: Sequence[tuple[str, str]], max
     return np.array(sorted(chosen), dtype=int)
 
 
-def run_sim(names: Sequence[str], models: dict[str, BaselineModel], buffers: Sequence[TrajectoryBuffer],
-            keys: Sequence[str], cache: dict[str, dict[str, tuple[int, float]]]) -> dict[str, BaselineOutput]:
-    """The Dataset 1 models on ``buffers``; ``cache`` (method -> key -> (prediction, score)) spares a window
-    already scored in another subset."""
-    out = {}
+def window_steps(buffers: Sequence[TrajectoryBuffer], sequence_dt: float) -> int:
+    """How many distinct states of the longest buffer a sequence model sees on its ``sequence_dt`` grid
+    (``features.sample_indices``): 6 for the 16-frame window at 30 fps and 0.1 s."""
+    n = max((len(b) for b in buffers), default=1)
+    dt = buffers[0].dt if buffers else sequence_dt
+    return len(np.unique(sample_indices(n, dt, n, sequence_dt)))
+
+
+def jaad_model_config(name: str, overrides: dict[str, dict[str, Any]] | None,
+                      buffers: Sequence[TrajectoryBuffer]) -> dict[str, Any]:
+    """The config overrides of a ``<model>_jaad`` model: the user's, and for the networks two defaults of
+    their own (docs/realworld.md): ``steps`` = the window's own states (``window_steps``; the paper's 40
+    steps are 4 s of simulated history, a JAAD window is 0.5 s, so 34 of 40 inputs would repeat the first
+    state), and one training thread, so a fit's numbers do not depend on ``--workers``."""
+    cfg = dict((overrides or {}).get(name) or {})
+    if name in SEQUENCE_MODELS:
+        defaults = model_class(name).default_config()
+        cfg.setdefault("steps", window_steps(buffers, float(cfg.get("sequence_dt", defaults["sequence_dt"]))))
+        cfg.setdefault("threads", 1)
+    return cfg
+
+
+# -- jobs: every fit and every inference of one subset, in this process or spread over worker processes -----
+_SHARED: dict[str, Any] = {}  # a worker's copy of the subset's buffers and the simulated models, sent once
+
+
+def _share(buffers: Sequence[TrajectoryBuffer], models: dict[str, BaselineModel]) -> None:
+    _SHARED.update(buffers=buffers, models=models)
+
+
+def _fit_fold(name: str, config: dict[str, Any], chosen: np.ndarray, y_tr: np.ndarray,
+              test: np.ndarray) -> tuple[np.ndarray, np.ndarray, dict[str, Any]]:
+    buffers = _SHARED["buffers"]
+    model = make_model(name, config, where=f"model config [{name}]")
+    t1 = time.perf_counter()
+    info = dict(model.fit([buffers[i] for i in chosen], y_tr))
+    p, s = predict_scores(model, [buffers[i] for i in test])
+    info["seconds_total"] = round(time.perf_counter() - t1, 2)
+    return p, s, info
+
+
+def _score_sim(name: str, idx: list[int]) -> tuple[np.ndarray, np.ndarray, dict[str, Any]]:
+    t1 = time.perf_counter()
+    p, s = predict_scores(_SHARED["models"][name], [_SHARED["buffers"][i] for i in idx])
+    return p, s, {"seconds_total": round(time.perf_counter() - t1, 2)}
+
+
+#: rough relative cost of a job, to start the longest first
+_COST = {"capformer": 3, "lstm": 2, "svm": 1}
+
+
+def run_jobs(jobs: Sequence[tuple[Any, Callable[..., Any], tuple]], buffers: Sequence[TrajectoryBuffer],
+             models: dict[str, BaselineModel] | None = None, workers: int = 1) -> Iterator[tuple[Any, Any]]:
+    """``(key, fn(*args))`` for each ``(key, fn, args)`` job, as they finish. With ``workers`` > 1 the jobs run
+    in that many spawned processes (torch and OpenMP threads do not survive a fork), which receive
+    ``buffers`` and ``models`` once; a job's error is raised here."""
+    if workers <= 1 or len(jobs) <= 1:
+        _share(buffers, models or {})
+        try:
+            for key, fn, args in jobs:
+                yield key, fn(*args)
+        finally:
+            _SHARED.clear()
+        return
+    import multiprocessing as mp  # noqa: PLC0415
+    from concurrent.futures import ProcessPoolExecutor, as_completed  # noqa: PLC0415
+
+    with ProcessPoolExecutor(max_workers=min(workers, len(jobs)), mp_context=mp.get_context("spawn"),
+                             initializer=_share, initargs=(list(buffers), models or {})) as pool:
+        futures = {pool.submit(fn, *args): key for key, fn, args in jobs}
+        try:
+            for future in as_completed(futures):
+                yield futures[future], future.result()
+        except BaseException:
+            for future in futures:
+                future.cancel()
+            raise
+
+
+def sim_jobs(names: Sequence[str], keys: Sequence[str], cache: dict[str, dict[str, tuple[int, float]]],
+             pieces: int = 1) -> list[tuple[Any, Callable[..., Any], tuple]]:
+    """Inference jobs of the Dataset 1 models: the windows not yet in ``cache`` (method -> key -> (prediction,
+    score): a window already scored in another subset is not scored again), in ``pieces`` parts."""
+    jobs: list[tuple[Any, Callable[..., Any], tuple]] = []
     for method in names:
-        model = models[model_of(method)]
         seen = cache.setdefault(method, {})
-        t0 = time.perf_counter()
         todo = [i for i, k in enumerate(keys) if k not in seen]
-        pred, score = predict_scores(model, [buffers[i] for i in todo])
-        for j, i in enumerate(todo):
-            seen[keys[i]] = (int(pred[j]), float(score[j]))
+        size = max(1, math.ceil(len(todo) / max(1, pieces)))
+        for j in range(0, len(todo), size):
+            jobs.append(((method, j), _score_sim, (model_of(method), todo[j:j + size])))
+    return jobs
+
+
+def cv_jobs(names: Sequence[str], buffers: Sequence[TrajectoryBuffer], y: np.ndarray,
+            pedestrians: Sequence[tuple[str, str]], splits: Sequence[tuple[np.ndarray, np.ndarray]],
+            overrides: dict[str, dict[str, Any]] | None, max_train: int, seed: int
+            ) -> tuple[list[tuple[Any, Callable[..., Any], tuple]], dict[tuple[str, int], tuple]]:
+    """Fit jobs of the ``<model>_jaad`` methods, one per (method, fold), and the folds whose training windows
+    hold one class only (no fit: the class is predicted), as ``(method, fold) -> (chosen, test, class)``."""
+    jobs: list[tuple[Any, Callable[..., Any], tuple]] = []
+    plan: dict[tuple[str, int], tuple] = {}
+    for method in names:
+        name = model_of(method)
+        config = jaad_model_config(name, overrides, buffers)
+        for k, (train, test) in enumerate(splits):
+            chosen = subsample(train, pedestrians, 0 if name == "svm" else max_train, seed + k)
+            y_tr = y[chosen]
+            one_class = min(int((y_tr == 0).sum()), int((y_tr == 1).sum())) < 2
+            cls = (int(round(float(np.mean(y_tr)))) if len(y_tr) else 0) if one_class else None
+            plan[(method, k)] = (chosen, np.asarray(test), len(train), cls)
+            if not one_class:
+                jobs.append(((method, k), _fit_fold, (name, config, chosen, y_tr, np.asarray(test))))
+    jobs.sort(key=lambda job: -_COST.get(job[2][0], 0))  # stable: the longest kinds first, folds in order
+    return jobs, plan
+
+
+def run_baselines(sim_names: Sequence[str], models: dict[str, BaselineModel], jaad_names: Sequence[str],
+                  buffers: Sequence[TrajectoryBuffer], keys: Sequence[str], y: np.ndarray,
+                  pedestrians: Sequence[tuple[str, str]], splits: Sequence[tuple[np.ndarray, np.ndarray]],
+                  cache: dict[str, dict[str, tuple[int, float]]], *,
+                  overrides: dict[str, dict[str, Any]] | None = None, max_train: int = DEFAULT_MAX_TRAIN,
+                  seed: int = 0, workers: int = 1, progress: Callable[[str], None] = lambda _m: None
+                  ) -> dict[str, BaselineOutput]:
+    """Both forms of the baselines on one subset's windows, every fit and inference one job (``run_jobs``).
+    A method's ``seconds`` are the summed seconds of its jobs (they may run side by side)."""
+    t0 = time.perf_counter()
+    fit, plan = cv_jobs(jaad_names, buffers, y, pedestrians, splits, overrides, max_train, seed)
+    sim = sim_jobs(sim_names, keys, cache, pieces=workers)
+    sim_idx = {key: args[1] for key, _fn, args in sim}
+    jobs = fit + sim
+    results: dict[Any, Any] = {}
+    for key, res in run_jobs(jobs, buffers, models if sim_names else None, workers):
+        results[key] = res
+        if key[0] in jaad_names:
+            method, k = key
+            progress(f"  {method} fold {k + 1}/{len(splits)}: {len(plan[key][0])} training windows, "
+                     f"{res[2]['seconds_total']:.1f} s")
+    wall = time.perf_counter() - t0
+    out: dict[str, BaselineOutput] = {}
+    for method in sim_names:
+        seen = cache.setdefault(method, {})
+        parts = sorted(k for k in results if k[0] == method)
+        seconds = 0.0
+        for key in parts:  # (method, first position): in order
+            p, s, info = results[key]
+            for j, i in enumerate(sim_idx[key]):
+                seen[keys[i]] = (int(p[j]), float(s[j]))
+            seconds += info["seconds_total"]
+        model = models[model_of(method)]
         out[method] = BaselineOutput(prediction=np.array([seen[k][0] for k in keys], dtype=int),
                                      score=np.array([seen[k][1] for k in keys], dtype=float),
-                                     seconds=time.perf_counter() - t0,
+                                     seconds=seconds if parts else 0.0,
                                      notes=[f"trained on simulated Dataset 1: "
                                             f"{model.fit_info.get('n_train', '?')} scenarios"])
+    for method in jaad_names:
+        pred = np.zeros(len(y), dtype=int)
+        score = np.full(len(y), math.nan)
+        notes, infos = [], []
+        seconds = 0.0
+        for k in range(len(splits)):
+            chosen, test, n_available, cls = plan[(method, k)]
+            if cls is not None:
+                pred[test], score[test] = cls, float(cls)
+                notes.append(f"fold {k + 1}: training windows of one class only -> always {cls}")
+                continue
+            p, s, info = results[(method, k)]
+            pred[test], score[test] = p, s
+            info.update(fold=k + 1, n_train_windows=len(chosen), n_train_available=n_available,
+                        n_test=len(test))
+            seconds += info["seconds_total"]
+            infos.append({key: (round(v, 4) if isinstance(v, float) else v) for key, v in info.items()})
+            notes.append(f"fold {k + 1}: trained on {len(chosen)} of {n_available} windows, "
+                         f"{info.get('epochs_run', '-')} epochs, {info['seconds_total']:.1f} s")
+        out[method] = BaselineOutput(pred, score, seconds, notes, infos)
+    progress(f"  baselines: {len(jobs)} jobs on {max(1, workers)} worker(s) in {wall:.1f} s")
     return out
+
+
+def run_sim(names: Sequence[str], models: dict[str, BaselineModel], buffers: Sequence[TrajectoryBuffer],
+            keys: Sequence[str], cache: dict[str, dict[str, tuple[int, float]]], workers: int = 1
+            ) -> dict[str, BaselineOutput]:
+    """The Dataset 1 models on ``buffers``; ``cache`` (method -> key -> (prediction, score)) spares a window
+    already scored in another subset."""
+    return run_baselines(names, models, (), buffers, keys, np.zeros(len(buffers), dtype=int), [], [], cache,
+                         workers=workers)
 
 
 def run_cross_validated(names: Sequence[str], buffers: Sequence[TrajectoryBuffer], y: np.ndarray,
                         pedestrians: Sequence[tuple[str, str]], splits: Sequence[tuple[np.ndarray, np.ndarray]],
                         overrides: dict[str, dict[str, Any]] | None = None, max_train: int = DEFAULT_MAX_TRAIN,
-                        seed: int = 0, progress: Callable[[str], None] = lambda _m: None
+                        seed: int = 0, progress: Callable[[str], None] = lambda _m: None, workers: int = 1
                         ) -> dict[str, BaselineOutput]:
     """Each ``<model>_jaad`` of ``names``, trained per fold on the training windows (the networks on a
-    ``subsample``) and scored on the held-out windows."""
-    overrides = overrides or {}
-    out = {}
-    for method in names:
-        name = model_of(method)
-        pred = np.zeros(len(y), dtype=int)
-        score = np.full(len(y), math.nan)
-        notes, infos = [], []
-        t0 = time.perf_counter()
-        for k, (train, test) in enumerate(splits):
-            cap = 0 if name == "svm" else max_train
-            chosen = subsample(train, pedestrians, cap, seed + k)
-            y_tr = y[chosen]
-            if min(int((y_tr == 0).sum()), int((y_tr == 1).sum())) < 2:  # one class: predict it
-                cls = int(round(float(np.mean(y_tr)))) if len(y_tr) else 0
-                pred[test], score[test] = cls, float(cls)
-                notes.append(f"fold {k + 1}: training windows of one class only -> always {cls}")
-                continue
-            model = make_model(name, overrides.get(name), where=f"model config [{name}]")
-            t1 = time.perf_counter()
-            info = dict(model.fit([buffers[i] for i in chosen], y_tr))
-            p, s = predict_scores(model, [buffers[i] for i in test])
-            pred[test], score[test] = p, s
-            info.update(fold=k + 1, n_train_windows=len(chosen), n_train_available=len(train),
-                        n_test=len(test), seconds_total=round(time.perf_counter() - t1, 2))
-            infos.append({key: (round(v, 4) if isinstance(v, float) else v) for key, v in info.items()})
-            notes.append(f"fold {k + 1}: trained on {len(chosen)} of {len(train)} windows, "
-                         f"{info.get('epochs_run', '-')} epochs, {info['seconds_total']:.1f} s")
-            progress(f"  {method} fold {k + 1}/{len(splits)}: {len(chosen)} training windows, "
-                     f"{info['seconds_total']:.1f} s")
-        out[method] = BaselineOutput(pred, score, time.perf_counter() - t0, notes, infos)
-    return out
+    ``subsample``, with ``jaad_model_config``) and scored on the held-out windows."""
+    return run_baselines((), {}, names, buffers, [""] * len(buffers), y, pedestrians, splits, {},
+                         overrides=overrides, max_train=max_train, seed=seed, workers=workers, progress=progress)

@@ -77,7 +77,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", type=int, default=0, help="seed of the window draw and the folds (default 0)")
     p.add_argument("--cv-folds", type=int, default=5, help="folds of the reference predictors (default 5)")
     p.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1),
-                   help="processes for reading the XML (default min(2, cores))")
+                   help="processes for reading the XML and for the baselines' fits and inference "
+                        "(default min(2, cores))")
     p.add_argument("--sim-models", type=Path, default=None,
                    help="the models/ folder written by 'vpi-sumo train experiments/paper/dataset1.toml --out X' "
                         "(the svm_sim, lstm_sim, capformer_sim rows; without it they are skipped with a note)")
@@ -174,7 +175,8 @@ def _run_jaad(args: argparse.Namespace) -> int:
                            backend=args.backend, options=options, cv_folds=args.cv_folds, seed=args.seed,
                            describer_cues=args.describer_cues,
                            sim_models=str(args.sim_models) if args.sim_models is not None else None,
-                           model_overrides=model_overrides, baseline_max_train=args.baseline_train_windows)
+                           model_overrides=model_overrides, baseline_max_train=args.baseline_train_windows,
+                           workers=args.workers)
     result = evaluate(samples, settings, progress=say)
     extra = {"data": str(args.data), "split": args.split, "videos": len(videos), "load_s": round(t_load, 2),
              "wall_s": round(time.perf_counter() - t0, 2)}

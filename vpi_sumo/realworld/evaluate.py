@@ -46,8 +46,7 @@ from vpi_sumo.realworld.baselines import (
     SIM_METHODS,
     load_sim_models,
     model_of,
-    run_cross_validated,
-    run_sim,
+    run_baselines,
 )
 from vpi_sumo.realworld.ceilings import CEILINGS, folds, kinematic_features, run_ceilings, tag_features
 from vpi_sumo.realworld.protocol import ProtocolConfig, Sample, Subset
@@ -85,6 +84,8 @@ class RunSettings:
     model_overrides: dict[str, dict[str, Any]] = field(default_factory=dict)
     #: training windows per fold of the ``<model>_jaad`` networks (0 = all; the SVM always takes all)
     baseline_max_train: int = DEFAULT_MAX_TRAIN
+    #: processes for the baselines' fits and inference (their numbers do not depend on it)
+    workers: int = 1
 
     def cues_for(self, subset: Subset) -> CueSet:
         if self.describer_cues == "auto":
@@ -346,15 +347,12 @@ def _run_baselines(sim_methods: Sequence[str], jaad_methods: Sequence[str], sim_
     windows = labelled_windows(chosen, adapter, settings.history,
                                buffers=[inp.trajectory for inp in prepared.inputs])
     buffers = [w.buffer for w in windows]
-    outputs = {}
-    if sim_methods:
-        outputs.update(run_sim(sim_methods, sim_models, buffers, [w.scenario_id for w in windows], sim_cache))
-    if jaad_methods:
-        y = np.array([int(w.intent == "non_yielding") for w in windows], dtype=int)
-        splits = folds(y, [w.video_id for w in windows], settings.cv_folds, settings.seed)
-        outputs.update(run_cross_validated(jaad_methods, buffers, y, [(w.video_id, w.ped_id) for w in windows],
-                                           splits, settings.model_overrides, settings.baseline_max_train,
-                                           settings.seed, progress))
+    y = np.array([int(w.intent == "non_yielding") for w in windows], dtype=int)
+    splits = folds(y, [w.video_id for w in windows], settings.cv_folds, settings.seed) if jaad_methods else []
+    outputs = run_baselines(sim_methods, sim_models, jaad_methods, buffers, [w.scenario_id for w in windows], y,
+                            [(w.video_id, w.ped_id) for w in windows], splits, sim_cache,
+                            overrides=settings.model_overrides, max_train=settings.baseline_max_train,
+                            seed=settings.seed, workers=settings.workers, progress=progress)
     frames = []
     for name in [*sim_methods, *jaad_methods]:
         res = outputs[name]
