@@ -180,7 +180,8 @@ def test_generated_fair_world_labels_hold_in_sumo_whatever_the_ego_does(runner_f
     raw = {"experiment": {"name": "t", "seed": 1},
            "scenarios": {"generate": {"count": 48, "seed": 23, "dataset": "dataset1",
                                       "ambiguity": {"clear": 1, "moderate": 1, "high": 1}}},
-           "methods": {"run": ["no_brake", "oracle_safe"], "oracle_safe": {"reasoner": "oracle", "preset": "safe"}},
+           "methods": {"run": ["no_brake", "oracle_safe"],
+                       "oracle_safe": {"reasoner": "oracle", "preset": "safe"}},
            "output": {"frames": False}}
     cfg = config_from_dict(raw, base_dir=REPO)
     behaviours = {s.behaviour for s in cfg.scenarios}

@@ -17,9 +17,6 @@ from vpi_sumo.baselines.synthetic import synthetic_dataset
 from vpi_sumo.errors import InputError
 from vpi_sumo.realworld.adapters import KinematicAdapter, labelled_windows
 from vpi_sumo.realworld.baselines import (
-    BASELINE_METHODS,
-    JAAD_METHODS,
-    SIM_METHODS,
     jaad_model_config,
     run_baselines,
     run_cross_validated,
@@ -29,6 +26,7 @@ from vpi_sumo.realworld.baselines import (
 from vpi_sumo.realworld.calibrate import columns, design, fit_prior
 from vpi_sumo.realworld.ceilings import folds
 from vpi_sumo.realworld.evaluate import parse_methods, prepare
+from vpi_sumo.realworld.methods import BASELINE_METHODS, JAAD_METHODS, SIM_METHODS
 from vpi_sumo.realworld.protocol import ProtocolConfig, build_samples
 from vpi_sumo.reasoning.evidence import VISUAL_WEIGHTS
 from vpi_sumo.reasoning.priors import load_prior, prior_record, write_prior

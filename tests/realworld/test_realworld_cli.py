@@ -10,8 +10,8 @@ import pandas as pd
 import pytest
 
 import vpi_sumo.cli as top
-from vpi_sumo.realworld.baselines import SIM_METHODS
-from vpi_sumo.realworld.evaluate import METHODS, SAMPLE_COLUMNS
+from vpi_sumo.realworld.evaluate import SAMPLE_COLUMNS
+from vpi_sumo.realworld.methods import METHODS, SIM_METHODS
 
 
 def test_jaad_benchmark_on_the_mini_fixture(mini: Path, tmp_path: Path, capsys: pytest.CaptureFixture) -> None:

@@ -62,14 +62,16 @@ def test_start_side_and_appearance_do_not_depend_on_the_intent() -> None:
             (y.height_m, y.grey_hair, y.stooped, y.cane, y.start_side)
     # and over a mixed set the start side is as likely left for either intent
     scs = _set()
-    left = {i: np.mean([s.start_side == "left" for s in scs if s.intent == i]) for i in ("yielding", "non_yielding")}
+    intents = ("yielding", "non_yielding")
+    left = {i: np.mean([s.start_side == "left" for s in scs if s.intent == i]) for i in intents}
     assert abs(left["yielding"] - left["non_yielding"]) < 0.07
 
 
 def test_in_the_high_stratum_the_state_at_the_trigger_says_nothing() -> None:
     rng = random.Random(3)
     n = 4000
-    states = {i: Counter(encounters.draw_state(i, "high", rng) for _ in range(n)) for i in ("yielding", "non_yielding")}
+    intents = ("yielding", "non_yielding")
+    states = {i: Counter(encounters.draw_state(i, "high", rng) for _ in range(n)) for i in intents}
     for state in encounters.STATES:
         assert abs(states["yielding"][state] - states["non_yielding"][state]) / n < 0.04
 

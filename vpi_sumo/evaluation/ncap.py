@@ -87,8 +87,8 @@ def ncap_markdown(table: pd.DataFrame, summary: pd.DataFrame) -> str:
              f"Verdicts: {PASS_CRITERION}. Control: {ok} of {n} control tests made contact"
              + (" (every case is a real conflict)." if ok == n and n else "; the others are invalid tests."), "",
              "## Summary", "",
-             "Passed: tests with contact avoided (for the control: tests with contact). Avoided up to: the highest "
-             "test speed up to which every test from the lowest passed (0 = the lowest failed).", "",
+             "Passed: tests with contact avoided (for the control: tests with contact). Avoided up to: the "
+             "highest test speed up to which every test from the lowest passed (0 = the lowest failed).", "",
              "| case | method | passed | avoided up to km/h | mean impact speed of contacts km/h |",
              "|---|---|---|---|---|"]
     for r in summary.itertuples():
@@ -127,8 +127,8 @@ def junit_xml(table: pd.DataFrame, name: str = "ncap") -> ET.ElementTree:
         for r in part.itertuples():
             case = ET.SubElement(suite, "testcase", classname=f"{name}.{method}", name=f"{r.case}@{r.speed_kmh:g}")
             if r.verdict in ("fail", "invalid test"):
-                what = ("contact at %.1f km/h (speed reduction %.1f km/h)" % (r.impact_speed_kmh,
-                                                                              r.speed_reduction_kmh)
+                what = (f"contact at {r.impact_speed_kmh:.1f} km/h "
+                        f"(speed reduction {r.speed_reduction_kmh:.1f} km/h)"
                         if r.verdict == "fail" else "the control avoided contact: not a real conflict")
                 ET.SubElement(case, "failure", message=what, type=r.verdict)
             elif r.verdict == "error":

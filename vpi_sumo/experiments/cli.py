@@ -404,7 +404,8 @@ def cmd_ncap(args: argparse.Namespace) -> int:
     print(f"{'case':<12}{'method':<18}{'passed':>8}  {'avoided up to km/h':>18}  {'mean impact km/h':>16}")
     for r in result["summary"].itertuples():
         up_to = "control" if r.method == "no_brake" else f"{r.avoided_up_to_kmh:g}"
-        print(f"{r.case:<12}{r.method:<18}{r.passed:>4}/{r.tests:<3}  {up_to:>18}  {r.mean_impact_speed_kmh:>16.1f}")
+        print(f"{r.case:<12}{r.method:<18}{r.passed:>4}/{r.tests:<3}  {up_to:>18}  "
+              f"{r.mean_impact_speed_kmh:>16.1f}")
     ok, n = result["control"]
     print(f"control (no_brake) made contact in {ok} of {n} tests; tables -> {result['paths']['markdown']}, "
           f"{result['paths']['junit']}")

@@ -204,8 +204,8 @@ def config_from_dict(raw: dict[str, Any], *, base_dir: Path, path: Path | None =
     if perception["trigger_zone"] == "junction":
         mid = next((sc for sc in scenarios if sc.crossing_at_m is not None), None)
         if mid is not None:
-            raise InputError(f"scenario {mid.id}: a mid-block encounter (crossing_at_m) never reaches the junction "
-                             "trigger zone; set perception.trigger_zone = 'route'")
+            raise InputError(f"scenario {mid.id}: a mid-block encounter (crossing_at_m) never reaches the "
+                             "junction trigger zone; set perception.trigger_zone = 'route'")
     methods = _methods(raw.get("methods"), raw.get("controller", {}), servers, base_dir)
     resolved = copy.deepcopy(raw)
     resolved["experiment"] = {**exp, "network": str(network)}

@@ -34,15 +34,11 @@ import numpy as np
 from vpi_sumo.baselines.features import sample_indices
 from vpi_sumo.baselines.models import MODEL_NAMES, BaselineModel, make_model, model_class
 from vpi_sumo.errors import InputError
+from vpi_sumo.realworld.methods import BASELINE_METHODS, DEFAULT_MAX_TRAIN
 from vpi_sumo.records import TrajectoryBuffer
 
-SIM_METHODS: tuple[str, ...] = tuple(f"{m}_sim" for m in MODEL_NAMES)
-JAAD_METHODS: tuple[str, ...] = tuple(f"{m}_jaad" for m in MODEL_NAMES)
-BASELINE_METHODS: tuple[str, ...] = SIM_METHODS + JAAD_METHODS
 #: ``--methods svm`` = both forms of the SVM, and so on
 ALIASES: dict[str, tuple[str, ...]] = {m: (f"{m}_sim", f"{m}_jaad") for m in MODEL_NAMES}
-#: default cap on the networks' training windows (one per pedestrian) per fold (0 = every window)
-DEFAULT_MAX_TRAIN = 300
 #: the networks (their input length and threads have JAAD defaults: ``jaad_model_config``)
 SEQUENCE_MODELS: tuple[str, ...] = ("lstm", "capformer")
 #: windows scored per call (the SVM's RBF kernel matrix is chunk x support vectors x 12)

@@ -26,10 +26,10 @@ import numpy as np
 import pandas as pd
 
 from vpi_sumo.errors import InputError
+from vpi_sumo.realworld.methods import CEILINGS
 from vpi_sumo.realworld.protocol import Sample
 from vpi_sumo.reasoning.kinematics import KinematicEvidence
 
-CEILINGS: tuple[str, ...] = ("majority", "best_kinematic_threshold", "best_annotation_tag")
 BEHAVIOUR_TAG_FEATURES: tuple[str, ...] = ("look", "action", "cross", "hand_gesture", "nod", "reaction")
 COMMON_TAG_FEATURES: tuple[str, ...] = ("occlusion", "pose", "phone", "scene_crosswalk", "scene_ped_sign",
                                         "scene_stop_sign", "scene_traffic_light", "ego_action")

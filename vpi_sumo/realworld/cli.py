@@ -13,16 +13,7 @@ from vpi_sumo.errors import InputError
 from vpi_sumo.files import check_out_dir, check_out_file
 from vpi_sumo.realworld import jaad
 from vpi_sumo.realworld.adapters import HISTORIES
-from vpi_sumo.realworld.baselines import DEFAULT_MAX_TRAIN
-from vpi_sumo.realworld.evaluate import (
-    METHODS,
-    REASONER_METHODS,
-    RunSettings,
-    evaluate,
-    format_table,
-    parse_methods,
-    write_outputs,
-)
+from vpi_sumo.realworld.methods import DEFAULT_MAX_TRAIN, METHODS, REASONER_METHODS
 from vpi_sumo.realworld.protocol import BENCHMARK_STRIDE, EVENT_RULES, ProtocolConfig, build_samples, count_by
 
 SPLITS = ("dev", "test")
@@ -145,6 +136,7 @@ def _say(quiet: bool):
 
 
 def _run_jaad(args: argparse.Namespace) -> int:
+    from vpi_sumo.realworld.evaluate import RunSettings, evaluate, format_table, parse_methods, write_outputs
     from vpi_sumo.reasoning.cli import options_from_config
 
     check_out_dir(args.out)

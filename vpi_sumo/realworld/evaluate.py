@@ -38,25 +38,22 @@ from vpi_sumo.realworld.adapters import (
     KinematicAdapter,
     labelled_windows,
 )
-from vpi_sumo.realworld.baselines import (
-    ALIASES,
-    BASELINE_METHODS,
+from vpi_sumo.realworld.baselines import ALIASES, load_sim_models, model_of, run_baselines
+from vpi_sumo.realworld.ceilings import folds, kinematic_features, run_ceilings, tag_features
+from vpi_sumo.realworld.methods import (
+    CEILINGS,
     DEFAULT_MAX_TRAIN,
     JAAD_METHODS,
+    METHODS,
+    REASONER_METHODS,
     SIM_METHODS,
-    load_sim_models,
-    model_of,
-    run_baselines,
 )
-from vpi_sumo.realworld.ceilings import CEILINGS, folds, kinematic_features, run_ceilings, tag_features
 from vpi_sumo.realworld.protocol import ProtocolConfig, Sample, Subset
 from vpi_sumo.realworld.stats import scores
 from vpi_sumo.reasoning.base import EpisodeContext, ReasonerInput
 from vpi_sumo.reasoning.kinematics import kinematic_evidence
 from vpi_sumo.registry import REASONERS, make
 
-REASONER_METHODS: tuple[str, ...] = ("vision_only", "kinematics_only", "zero_shot", "few_shot", "rule_based")
-METHODS: tuple[str, ...] = REASONER_METHODS + CEILINGS + BASELINE_METHODS
 AGE_ROWS: tuple[str, ...] = ("all", "child", "adult", "senior", "unknown")
 SAMPLE_COLUMNS: tuple[str, ...] = (
     "method", "subset", "video", "pedestrian", "frame", "tte", "age_group", "jaad_age", "truth", "prediction",

@@ -13,9 +13,9 @@ depends on the intent only as much as real pedestrians' does, and the intent dec
 
 Real rates (JAAD development split, ``simulation/data/jaad_cue_table.csv``, pooled over ages, at the event
 frame): crossers are walking in 139 of 150 cases, non-crossers in 17 of 37; of those walkers with a recorded
-motion direction, crossers move across the road (JAAD ``LAT``) in 139 of 139, non-crossers in 9 of 16. The typical state
-distribution of each intent follows these rates. An ambiguity stratum is defined by a measurable quantity: the
-total-variation distance between the two intents' state distributions,
+motion direction, crossers move across the road (JAAD ``LAT``) in 139 of 139, non-crossers in 9 of 16. The
+typical state distribution of each intent follows these rates. An ambiguity stratum is defined by a measurable
+quantity: the total-variation distance between the two intents' state distributions,
 
     p(state | intent, stratum) = (1 - m) * p_typical(state | intent) + m * p_pooled(state),   m = MIXING[stratum]
 

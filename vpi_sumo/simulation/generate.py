@@ -74,7 +74,8 @@ class GenerateSpec:
             elif key in ("ego_speed_kmh", "ped_speed_mps", "gap_s", "ego_start_m", "bystanders"):
                 value = _range(value, w, integer=key == "bystanders")
             elif key in ("occluder_prob", "background_traffic_prob"):
-                if not isinstance(value, (int, float)) or isinstance(value, bool) or not 0.0 <= value <= 1.0:  # nan too
+                # not a number, a bool, or outside [0, 1] (nan too)
+                if not isinstance(value, (int, float)) or isinstance(value, bool) or not 0.0 <= value <= 1.0:
                     raise InputError(f"{w}: must be a probability in [0, 1], got {value!r}")
             kw[key] = value
         return cls(**kw)
