@@ -129,12 +129,14 @@ def test_run_refuses_an_out_that_is_a_regular_file(tmp_path, capsys):
 
 
 def test_report_refuses_a_results_folder_it_cannot_write_into(tmp_path, capsys, monkeypatch):
-    from vpi_sumo.evaluation import tables
+    from vpi_sumo.evaluation import report, tables
 
     (tmp_path / "res").mkdir()
     (tmp_path / "res" / "tables").write_text("a file where the tables folder goes")
-    # the episodes themselves are valid: only the output side is wrong
-    monkeypatch.setattr(tables, "load_episodes", lambda _d: ([], []))
+    # the episodes themselves are valid: only the output side is wrong (patched where they are read, and
+    # imported first, so no module binds the patched function for good)
+    for module in (tables, report):
+        monkeypatch.setattr(module, "load_episodes", lambda _d: ([], []))
     fails_cleanly(["report", str(tmp_path / "res")], capsys, tmp_path, "DIR", "res/tables",
                   "exists and is not a folder")
 

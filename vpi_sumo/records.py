@@ -300,6 +300,50 @@ class StepRecord:
 
 
 _STATE_COLUMNS: tuple[str, ...] = tuple(k for k in KINEMATIC_FIELDS if k != "t")
+
+
+def _rounded(values: list[Any], digits: int) -> list[float]:
+    """``[round(float(v), digits) for v in values]``, vectorised. Away from a half, numpy's scaled rounding picks
+    the same integer N as Python's correctly rounded ``round``, and N / 10**digits is one correctly rounded
+    division, so both give the same float; where the scaled value lies near a half (and for nan / inf and
+    values beyond 2**52 scaled) Python's own ``round`` decides."""
+    import numpy as np  # noqa: PLC0415
+
+    x = np.asarray(values, dtype=float)
+    with np.errstate(invalid="ignore", over="ignore"):
+        scaled = x * 10.0**digits
+        # near a half, not finite, or too large for the scaled value to hold its fraction
+        near_half = ~((np.abs(scaled - np.floor(scaled) - 0.5) > 1e-6) & (np.abs(scaled) < 2.0**52))
+        out = np.round(x, digits).tolist()
+    for i in np.flatnonzero(near_half).tolist():
+        out[i] = round(float(values[i]), digits)
+    return out
+
+
+def step_rows(steps: list[StepRecord]) -> list[tuple[Any, ...]]:
+    """The trajectory CSV rows of ``steps``, equal value for value to ``[s.to_values() for s in steps]`` and
+    built column by column (a sweep writes hundreds of thousands of them)."""
+    states = [s.state for s in steps]
+    ttc = _rounded([math.nan if s.ttc is None else s.ttc for s in steps], 4)
+    odo = _rounded([math.nan if s.odometer is None else s.odometer for s in steps], 4)
+    columns: list[list[Any]] = [
+        _rounded([s.t for s in steps], 3),
+        *(_rounded([getattr(st, k) for st in states], 4) for k in _STATE_COLUMNS),
+        _rounded([s.ego_speed for s in steps], 4),
+        [s.mode for s in steps],
+        [s.tier for s in steps],
+        _rounded([s.decel_cmd for s in steps], 4),
+        ["" if s.ttc is None else v for s, v in zip(steps, ttc, strict=True)],
+        [int(s.in_junction) for s in steps],
+        [int(s.triggered) for s in steps],
+        _rounded([s.path_offset for s in steps], 4),
+        [int(s.ped_in_corridor) for s in steps],
+        ["" if s.odometer is None else v for s, v in zip(steps, odo, strict=True)],
+        [int(s.zone_entry) for s in steps],
+    ]
+    return list(zip(*columns, strict=True))
+
+
 #: the columns of a trajectory CSV (``StepRecord.to_row``)
 STEP_COLUMNS: tuple[str, ...] = ("time", *_STATE_COLUMNS, "ego_speed", "mode", "tier", "decel_cmd", "ttc",
                                  "in_junction", "triggered", "path_offset", "ped_in_corridor", "odometer",

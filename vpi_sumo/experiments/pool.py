@@ -17,6 +17,7 @@ import ctypes
 import multiprocessing as mp
 import os
 import signal
+import sys
 import traceback
 from collections import deque
 from collections.abc import Callable, Iterable, Iterator
@@ -72,6 +73,11 @@ def _worker_main(conn: Connection, config: ExperimentConfig, parent_pid: int) ->
                 conn.send(("failed", (index, traceback.format_exc())))
     finally:
         runner.close()
+    # nothing is left to save (every task's files are closed, its result sent): skip the interpreter's
+    # teardown of torch, OpenCV and SUMO modules, which the parent would otherwise wait for at every sweep's end
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(0)
 
 
 @dataclass

@@ -41,7 +41,7 @@ from vpi_sumo.errors import InputError, ModelServerDown, VpiError
 from vpi_sumo.evaluation.columns import EPISODE_COLUMNS
 from vpi_sumo.experiments.config import ExperimentConfig
 from vpi_sumo.files import check_out_dir
-from vpi_sumo.records import STEP_COLUMNS
+from vpi_sumo.records import STEP_COLUMNS, step_rows
 from vpi_sumo.simulation.scenario import Scenario
 
 STATE_FILE = "sweep.json"
@@ -174,7 +174,7 @@ def write_episode_files(out_dir: Path, scenario_id: str, method: str, out: Any, 
         with path.open("w", newline="") as fh:
             writer = csv.writer(fh)
             writer.writerow(STEP_COLUMNS)
-            writer.writerows([s.to_values() for s in out.steps])
+            writer.writerows(step_rows(out.steps))
     if out.frames:
         import cv2  # noqa: PLC0415
 
@@ -337,21 +337,39 @@ def validate_methods(config: ExperimentConfig) -> None:
         MethodParts.build(spec).close()
 
 
-def preflight(config: ExperimentConfig, scenarios: list[Scenario] | None = None) -> None:
-    """Place every scenario once (geometry only, no episode): a crosswalk that misses the ego's path or a
-    pedestrian that cannot be placed is an InputError before the sweep starts."""
+def place_scenarios(session: Any, config: ExperimentConfig, scenarios: list[Scenario] | None = None) -> None:
+    """Place every scenario once with ``session``'s SUMO (geometry only, no episode): a crosswalk that misses the
+    ego's path or a pedestrian that cannot be placed is an InputError before the sweep starts. The geometry
+    stays in this process's cache for its episodes."""
     from vpi_sumo.simulation.network import load_layout  # noqa: PLC0415
     from vpi_sumo.simulation.sumocfg import sumo_args  # noqa: PLC0415
-    from vpi_sumo.simulation.world import ROUTE_FILES, SumoSession, build_geometry  # noqa: PLC0415
+    from vpi_sumo.simulation.world import ROUTE_FILES, build_geometry  # noqa: PLC0415
+
+    session.open(sumo_args(config.network, [ROUTE_FILES["ego"]], no_warnings=True))
+    layout = load_layout(config.network)
+    for sc in config.scenarios if scenarios is None else scenarios:
+        build_geometry(session.sim, layout, sc, config.perception["corridor_half_width_m"])
+
+
+def preflight(config: ExperimentConfig, scenarios: list[Scenario] | None = None) -> None:
+    """``place_scenarios`` in this process, with a SUMO of its own."""
+    from vpi_sumo.simulation.world import SumoSession  # noqa: PLC0415
 
     session = SumoSession()
     try:
-        session.open(sumo_args(config.network, [ROUTE_FILES["ego"]], no_warnings=True))
-        layout = load_layout(config.network)
-        for sc in config.scenarios if scenarios is None else scenarios:
-            build_geometry(session.sim, layout, sc, config.perception["corridor_half_width_m"])
+        place_scenarios(session, config, scenarios)
     finally:
         session.close()
+
+
+def preflight_job(runner: Any, scenarios: list[Scenario]) -> str:
+    """The pool's pre-flight job: ``place_scenarios`` with the worker's own SUMO (the parent then needs no SUMO
+    of its own, and the worker keeps the geometry for its episodes); the InputError's message, or ''."""
+    try:
+        place_scenarios(runner.session, runner.config, scenarios)
+    except InputError as exc:
+        return str(exc)
+    return ""
 
 
 def make_folders(out_dir: Path, subfolders: tuple[str, ...], what: str = "--out") -> None:
@@ -466,14 +484,13 @@ def run_sweep(config: ExperimentConfig, out_dir: Path, *, workers: int = 1, over
         validate_methods(config)
         subfolders = ("",) + EPISODE_FOLDERS[:2] + (("animations",) if config.output["animation_every"] else ())
         t0 = time.perf_counter()
-        with open_executor(config, digest, executor, workers, address, len(pending)) as results:
-            if pending:  # while the local workers start up; still before anything is written
-                preflight(config, list({t[1].id: t[1] for t in pending}.values()))
+        with open_executor(config, digest, executor, workers, address, len(pending)) as engine:
+            engine.preflight(list({t[1].id: t[1] for t in pending}.values()))  # still before anything is written
             make_folders(out_dir, subfolders)
             if overwrite:
                 clear_results(out_dir, keep=(STATE_FILE,))
             lock.write(state)
-            new, stopped = _execute(out_dir, tasks, pending, results, progress, len(tasks) - len(pending))
+            new, stopped = _execute(out_dir, tasks, pending, engine.results, progress, len(tasks) - len(pending))
         wall = time.perf_counter() - t0
         return _finish(config, out_dir, state, tasks, recorded, new, stopped, workers, wall, executor, address,
                        argv)
@@ -521,13 +538,33 @@ def check_executor(executor: str, address: str | None) -> None:
 Results = Callable[[list[tuple[int, Scenario, str, Path | None]]], Iterator[TaskResult]]
 
 
+@dataclass
+class Engine:
+    """What ``open_executor`` gives the sweep: ``preflight(scenarios)`` (raises InputError), ``results(jobs)``."""
+
+    preflight: Callable[[list[Scenario]], None]
+    results: Results
+
+
+def _pool_preflight(pool: Any) -> Callable[[list[Scenario]], None]:
+    def check(scenarios: list[Scenario]) -> None:
+        """The scenarios in contiguous parts, one per worker: the first failing scenario in order is reported,
+        as a sequential pre-flight would."""
+        size = -(-len(scenarios) // pool.size)
+        parts = [scenarios[i:i + size] for i in range(0, len(scenarios), size)]
+        for message in pool.map(preflight_job, parts):
+            if message:
+                raise InputError(message)
+    return check
+
+
 @contextmanager
 def open_executor(config: ExperimentConfig, digest: str, executor: str, workers: int, address: str | None,
-                  n_tasks: int) -> Iterator[Results]:
-    """The engine that runs the episodes, started before anything is written: the local pool (per-episode files
-    written by the workers) or Dask (files carried back and written here). Yields ``results(jobs)``."""
+                  n_tasks: int) -> Iterator[Engine]:
+    """The engine that runs the episodes, started before anything is written: the local pool (the pre-flight and
+    the per-episode files in the workers) or Dask (pre-flight here; files carried back and written here)."""
     if n_tasks == 0:
-        yield lambda jobs: iter(())
+        yield Engine(lambda scenarios: None, lambda jobs: iter(()))
         return
     engine: AbstractContextManager[Any]
     if executor == "dask":
@@ -541,7 +578,8 @@ def open_executor(config: ExperimentConfig, digest: str, executor: str, workers:
         engine = EpisodePool(config, min(workers, n_tasks))
         job = run_task
     with engine as pool:
-        yield lambda jobs: (res for _, res in pool.imap(job, jobs, on_crash=error_result))
+        check = _pool_preflight(pool) if executor != "dask" else (lambda scenarios: preflight(config, scenarios))
+        yield Engine(check, lambda jobs: (res for _, res in pool.imap(job, jobs, on_crash=error_result)))
 
 
 def _execute(out_dir: Path, tasks: list[tuple[int, Scenario, str]], pending: list[tuple[int, Scenario, str]],
