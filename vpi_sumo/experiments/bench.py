@@ -1,8 +1,9 @@
 """`vpi-sumo bench`: what a sweep costs against SUMO driving the same scenarios alone.
 
 The workload is a config's own (default: paper Dataset 3, 200 scenarios, ``few_shot``, the config's outputs:
-trajectories on). All warm phases run in the same worker processes of one pool, alternately ``repeats`` times,
-and their medians are reported, so machine noise hits every phase alike:
+trajectories on). All warm phases run in the same worker processes of one pool, alternately ``repeats`` times;
+the times are their medians and each ratio is the median of the ratios within one repeat (a slow spell of a
+shared machine then moves both sides of a ratio, not whichever phase it fell on):
 
 (a) **SUMO alone**: each episode's world exactly as a sweep builds it - SUMO, the ego on SUMO's driver, the
     pedestrian's script puppeting the SUMO person - with no perception, trigger, reasoning or control;
@@ -11,7 +12,8 @@ and their medians are reported, so machine noise hits every phase alike:
 (c) **the full pipeline**: the episode exactly as ``vpi-sumo run`` runs it, per-episode files written.
 
 Then, cold, ``vpi-sumo run CONFIG --methods METHOD`` itself in a fresh process (start-up, loading, pre-flight,
-workers, writing the results folder: everything a user waits for), against (a). Per-stage milliseconds come
+workers, writing the results folder: everything a user waits for), against the mean of the (a) run just
+before it and one more just after it. Per-stage milliseconds come
 from the episode loop's own clocks (``EpisodeOutput.timings``); peak RSS is each worker's ``ru_maxrss``.
 """
 
@@ -143,14 +145,20 @@ def run_bench(*, episodes: int | None = None, workers: int = 2, method: str = DE
                     last[phase] = results
                     for r in results:
                         rss[r["pid"]] = max(rss.get(r["pid"], 0.0), r["rss_mb"])
+            if cold:  # `vpi-sumo run` cold right after an (a) and before another: both see the same machine
+                wall, cold_rss = _cold_run(path, method, workers, episodes)
+                around = [walls["alone"][-1], _phase(pool, n, "alone", out_dir)[0]]
     med = {k: statistics.median(v) for k, v in walls.items()}
+    # each ratio is the median over the repeats of that repeat's own ratio: a slow spell of the machine then
+    # moves numerator and denominator together instead of whichever phase it happened to fall on
+    ratio = {k: statistics.median(x / a for x, a in zip(walls[k], walls["alone"], strict=True)) for k in walls}
     full = last["full"]
     decisions = sum(r["decisions"] for r in full)
     stages = {k: sum(r["stages"][k] for r in full) for k in full[0]["stages"]}
     figures: dict[str, Any] = {
         "config": str(path), "method": method, "episodes": n, "workers": workers, "repeats": repeats,
         "sumo_alone_s": med["alone"], "loop_no_vision_s": med["no_vision"], "full_pipeline_s": med["full"],
-        "ratio_loop_no_vision": med["no_vision"] / med["alone"], "ratio_full_warm": med["full"] / med["alone"],
+        "walls_s": walls, "ratio_loop_no_vision": ratio["no_vision"], "ratio_full_warm": ratio["full"],
         "decisions": decisions, "worker_start_s": spawn_s,
         "stage_ms_per_decision": {k: 1e3 * v / max(decisions, 1) for k, v in stages.items()},
         "stage_s": stages,
@@ -159,13 +167,13 @@ def run_bench(*, episodes: int | None = None, workers: int = 2, method: str = DE
         "steps": {k: sum(r["steps"] for r in last[k]) for k in last},
     }
     # per simulated step: a method that brakes makes its episodes longer than SUMO's own driver does
-    per_step = {k: med[k] / max(figures["steps"][k], 1) for k in med}
-    figures["ratio_per_step"] = {k: per_step[k] / per_step["alone"] for k in ("no_vision", "full")}
+    per_step = {k: ratio[k] * figures["steps"]["alone"] / max(figures["steps"][k], 1) for k in ratio}
+    figures["ratio_per_step"] = {k: per_step[k] for k in ("no_vision", "full")}
     if cold:
-        wall, cold_rss = _cold_run(path, method, workers, episodes)
         figures["vpi_sumo_run_s"] = wall
         figures["vpi_sumo_run_peak_rss_mb"] = cold_rss
-        figures["ratio_run_cold"] = wall / med["alone"]
+        figures["sumo_alone_around_cold_s"] = statistics.mean(around)
+        figures["ratio_run_cold"] = wall / figures["sumo_alone_around_cold_s"]
     print(format_bench(figures))
     return figures
 
@@ -177,7 +185,7 @@ def format_bench(f: dict[str, Any]) -> str:
     a = f["sumo_alone_s"]
     lines = [
         f"vpi-sumo bench: {f['config']} - {f['episodes']} scenarios, method {f['method']}, {f['workers']} workers,"
-        f" median of {f['repeats']} alternating warm runs",
+        f" median of {f['repeats']} alternating warm runs (ratios: median of each run's own)",
         f"  (a) SUMO alone (no perception, no controller): {a:7.2f} s   1.00x   {f['steps']['alone']} steps",
         f"  (b) closed loop without vision:                {f['loop_no_vision_s']:7.2f} s   "
         f"{f['ratio_loop_no_vision']:.2f}x   {f['steps']['no_vision']} steps "
@@ -188,7 +196,8 @@ def format_bench(f: dict[str, Any]) -> str:
     ]
     if "vpi_sumo_run_s" in f:
         lines.append(f"  (d) `vpi-sumo run` cold, start-up included:    {f['vpi_sumo_run_s']:7.2f} s   "
-                     f"{f['ratio_run_cold']:.2f}x   (peak RSS of its largest process "
+                     f"{f['ratio_run_cold']:.2f}x   (against (a) just before and after it: "
+                     f"{f['sumo_alone_around_cold_s']:.2f} s; peak RSS of its largest process "
                      f"{f['vpi_sumo_run_peak_rss_mb']:.0f} MB)")
     lines.append(f"  worker start-up (spawn, imports, first SUMO load), paid once per sweep: "
                  f"{f['worker_start_s']:.2f} s")

@@ -70,9 +70,10 @@ END_MARGIN_M = 5.0  # run on this far past the traversal window before ending
 SLOWING_FRACTION = 0.7  # pedestrians see the ego as slowing for them below 70 % of its approach speed
 REMOTE_SPOT = (-140.0, 8.5)  # west arm, north sidewalk, 140 m from the junction: the no-pedestrian baseline
 #: where an episode's time goes: world set-up (SUMO load, geometry, actors), SUMO stepping, the pedestrian's
-#: script and puppet, the closed loop's perception and control, rendering, describing, reasoning, and the
+#: script and puppet, the closed loop's perception (state, visibility, trigger, path relations) and control
+#: (controller, emergency-braking guard, the speed command), rendering, describing, reasoning, and the
 #: end-of-episode log and metrics
-STAGES: tuple[str, ...] = ("setup", "sumo", "pedestrian", "perception_control", "render", "describe", "reason",
+STAGES: tuple[str, ...] = ("setup", "sumo", "pedestrian", "perception", "control", "render", "describe", "reason",
                            "metrics")
 
 
@@ -298,7 +299,8 @@ class EpisodeRunner:
             loop.finish(world.sumo_collision)
         timings["metrics"] = clock() - c3
         # the loop's own time less what its decisions spent rendering, describing and reasoning
-        timings["perception_control"] = t_loop - timings["render"] - timings["describe"] - timings["reason"]
+        timings["perception"] = (t_loop - timings["render"] - timings["describe"] - timings["reason"]
+                                 - timings["control"])
         timings["sumo"], timings["pedestrian"] = t_sumo, t_ped
         return out
 
@@ -416,6 +418,7 @@ class _ClosedLoop:
             bumper = speed_toward_vehicle(row)
             if not self.toward_path:
                 toward = bumper
+        c_control = time.perf_counter()
         alpha_before = self.controller.alpha
         cmd = self.controller.step(ControlInput(t, self.dt, ev, d, abs(offset), away_speed, toward, decision,
                                                 has_triggered, rel, bumper))
@@ -430,6 +433,7 @@ class _ClosedLoop:
         if speed_cmd is not None or self.last_cmd is not None:
             self.world.command_ego(speed_cmd)
         self.last_cmd = speed_cmd
+        self.out.timings["control"] += time.perf_counter() - c_control
         self.log.append((ev, cmd.mode, cmd.tier, cmd.decel, in_junction, triggered, odo, zone_entry, eh))
         if snap is not None and self.runner.config.output["frames"]:
             # the top-down view shows the tier rings of the alpha a braking decision sets
