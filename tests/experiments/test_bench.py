@@ -66,3 +66,9 @@ def test_bench_cli_writes_json_including_the_cold_run(tmp_path) -> None:  # noqa
     assert f["vpi_sumo_run_s"] > 0
     assert f["ratio_run_cold"] == pytest.approx(f["vpi_sumo_run_s"] / f["sumo_alone_around_cold_s"])
     assert f["sumo_alone_around_cold_s"] > 0 and len(f["walls_s"]["alone"]) == 1
+
+
+def test_a_method_without_a_describer_claims_no_frame_target(capsys: pytest.CaptureFixture[str]) -> None:
+    f = run_bench(episodes=2, workers=1, method="rule_based", repeats=1, cold=False)
+    out = capsys.readouterr().out
+    assert f["renders_frames"] is False and "this method renders no frame" in out and "6 ms" not in out

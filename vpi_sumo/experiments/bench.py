@@ -159,7 +159,7 @@ def run_bench(*, episodes: int | None = None, workers: int = 2, method: str = DE
         "config": str(path), "method": method, "episodes": n, "workers": workers, "repeats": repeats,
         "sumo_alone_s": med["alone"], "loop_no_vision_s": med["no_vision"], "full_pipeline_s": med["full"],
         "walls_s": walls, "ratio_loop_no_vision": ratio["no_vision"], "ratio_full_warm": ratio["full"],
-        "decisions": decisions, "worker_start_s": spawn_s,
+        "decisions": decisions, "worker_start_s": spawn_s, "renders_frames": config.methods[0].vision is not None,
         "stage_ms_per_decision": {k: 1e3 * v / max(decisions, 1) for k, v in stages.items()},
         "stage_s": stages,
         "render_describe_ms_per_frame": 1e3 * (stages["render"] + stages["describe"]) / max(decisions, 1),
@@ -204,7 +204,7 @@ def format_bench(f: dict[str, Any]) -> str:
     lines.append("  per decision (ms, summed over the full pipeline's episodes / decisions):")
     per = f["stage_ms_per_decision"]
     lines.append("    " + "  ".join(f"{k} {v:.1f}" for k, v in per.items()))
-    frames = f["render_describe_ms_per_frame"] > 0  # a method without a describer renders nothing
+    frames = f.get("renders_frames", True)  # a method without a describer renders nothing
     per_frame = f"{f['render_describe_ms_per_frame']:.1f} ms" if frames else "- (this method renders no frame)"
     lines.append(f"  render + describe per 1280x720 frame: {per_frame}")
     lines.append("  peak RSS per worker: " + ", ".join(f"{r:.0f} MB" for r in f["peak_rss_mb_per_worker"]))
