@@ -78,6 +78,19 @@ def test_bad_input_exits_2_naming_the_file(mini_copy: Path, tmp_path: Path, caps
     assert "telepathy" in capsys.readouterr().err
 
 
+def test_a_bad_model_config_is_refused_before_any_video_is_read(tmp_path: Path,
+                                                                capsys: pytest.CaptureFixture) -> None:
+    (tmp_path / "bad.toml").write_text("[capformer]\nd_model = 7\nheads = 2\n")
+    out = tmp_path / "out"
+    args = ["realworld", "jaad", "--data", str(tmp_path / "no-such-folder"), "--out", str(out), "--quiet",
+            "--methods", "capformer_jaad", "--model-config", str(tmp_path / "bad.toml")]
+    assert top.main(args) == 2
+    err = capsys.readouterr().err.strip()
+    # the model config's error, not the missing data folder's: it is checked first
+    assert err.count("\n") == 0 and "capformer.d_model: 7 is not divisible by heads=2" in err
+    assert not out.exists()
+
+
 def test_cues_command_on_the_fixture_reports_nobody(mini: Path, tmp_path: Path,
                                                     capsys: pytest.CaptureFixture) -> None:
     # the fixture's crosser has no crossing point and the other pedestrian is irrelevant: nobody to count

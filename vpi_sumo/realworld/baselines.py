@@ -144,6 +144,16 @@ def jaad_model_config(name: str, overrides: dict[str, dict[str, Any]] | None,
     return cfg
 
 
+def check_jaad_configs(names: Sequence[str], overrides: dict[str, dict[str, Any]] | None) -> None:
+    """Build each ``<model>_jaad`` model of ``names`` (the networks' nets too) once, before any window is read:
+    a bad ``--model-config`` value is an InputError now, not in the first fold's worker."""
+    for method in names:
+        name = model_of(method)
+        model = make_model(name, (overrides or {}).get(name), where=f"model config [{name}]")
+        if name in SEQUENCE_MODELS:
+            model.build_net()  # type: ignore[attr-defined]
+
+
 # -- jobs: every fit and every inference of one subset, in this process or spread over worker processes -----
 _SHARED: dict[str, Any] = {}  # a worker's copy of the subset's buffers and the simulated models, sent once
 

@@ -13,7 +13,7 @@ from vpi_sumo.errors import InputError
 from vpi_sumo.files import check_out_dir, check_out_file
 from vpi_sumo.realworld import jaad
 from vpi_sumo.realworld.adapters import HISTORIES
-from vpi_sumo.realworld.methods import DEFAULT_MAX_TRAIN, METHODS, REASONER_METHODS
+from vpi_sumo.realworld.methods import DEFAULT_MAX_TRAIN, JAAD_METHODS, METHODS, REASONER_METHODS
 from vpi_sumo.realworld.protocol import BENCHMARK_STRIDE, EVENT_RULES, ProtocolConfig, build_samples, count_by
 
 SPLITS = ("dev", "test")
@@ -154,6 +154,9 @@ def _run_jaad(args: argparse.Namespace) -> int:
         from vpi_sumo.baselines.train import load_model_overrides
 
         model_overrides = load_model_overrides(str(args.model_config))
+    from vpi_sumo.realworld.baselines import check_jaad_configs
+
+    check_jaad_configs([m for m in methods if m in JAAD_METHODS], model_overrides)
     say = _say(args.quiet)
     t0 = time.perf_counter()
     ids = select_videos(args.data, args.split, args.allow_test)
