@@ -9,9 +9,10 @@ import math
 import threading
 import time
 from collections.abc import Callable
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import httpx
+if TYPE_CHECKING:
+    import httpx
 
 from vpi_sumo.errors import InputError, ModelCallError, ModelServerDown
 
@@ -82,6 +83,8 @@ def post_within(http: httpx.Client, url: str, body: dict[str, Any], budget_s: fl
     every httpx timeout set to ``budget_s`` and the caller waits at most ``budget_s`` for it; a request still
     running then is abandoned (it ends on its own httpx timeout) and this raises ``httpx.ReadTimeout``.
     ``slot`` (a concurrency semaphore) is acquired within the same budget and released when the request ends."""
+    import httpx  # noqa: PLC0415  (imported on first use: the built-in backends never need it)
+
     t0 = time.monotonic()
     if slot is not None and not slot.acquire(timeout=max(0.0, budget_s)):
         raise httpx.PoolTimeout(f"no free request slot within {budget_s:.3g} s")

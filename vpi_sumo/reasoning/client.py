@@ -31,9 +31,10 @@ import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import httpx
+if TYPE_CHECKING:
+    import httpx
 
 from vpi_sumo.calls import (
     CircuitBreaker,
@@ -192,6 +193,7 @@ class ReasoningClient:
         key_env = cfg.get("api_key_env")
         if key_env and os.environ.get(str(key_env)):
             headers["Authorization"] = f"Bearer {os.environ[str(key_env)]}"
+        import httpx  # noqa: PLC0415  (imported on first use: the built-in backends never need it)
         self._http = httpx.Client(timeout=float(cfg["timeout_s"]), headers=headers, transport=transport)
         self._sem = _semaphore(str(cfg["base_url"]), int(cfg["max_concurrency"]))
         self.cache_dir = Path(cfg["cache_dir"]) if cfg["cache_dir"] else None
@@ -237,6 +239,7 @@ class ReasoningClient:
         min(timeout_s, what is left); a backoff that would not leave time for another attempt ends the call."""
         retries = int(self.cfg["retries"])
         last: ModelCallError | None = None
+        import httpx  # noqa: PLC0415  (imported on first use: the built-in backends never need it)
         attempt = 0
         for attempt in range(retries + 1):
             if attempt:

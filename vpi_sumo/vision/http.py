@@ -26,10 +26,9 @@ import json
 import os
 import time
 from collections.abc import Callable
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import cv2
-import httpx
 import numpy as np
 
 from vpi_sumo.calls import CircuitBreaker, check_call_limits, effective_deadline, post_within
@@ -38,6 +37,9 @@ from vpi_sumo.errors import InputError, ModelCallError
 from vpi_sumo.records import Description
 from vpi_sumo.vision.base import VisionDescriber
 from vpi_sumo.vision.images import check_image
+
+if TYPE_CHECKING:
+    import httpx
 
 DESCRIPTION_PROMPT = (
     "You are the perception module of an automated vehicle. The image is the vehicle's front camera at an urban "
@@ -89,6 +91,7 @@ class OpenAIVisionDescriber(VisionDescriber):
             if not key:
                 raise InputError(f"servers.vision.api_key_env: environment variable {c['api_key_env']} is not set")
             headers["Authorization"] = f"Bearer {key}"
+        import httpx  # noqa: PLC0415  (imported on first use: the built-in backends never need it)
         self._client = httpx.Client(timeout=float(c["timeout_s"]), headers=headers, transport=transport)
         self._sleep = sleep
         self.source = f"{c['api']}:{c['model']}"
@@ -142,6 +145,7 @@ class OpenAIVisionDescriber(VisionDescriber):
 
     # ---- the call -------------------------------------------------------------------------------------------
     def _post_once(self, payload: dict[str, Any], budget_s: float | None = None) -> Any:
+        import httpx  # noqa: PLC0415  (imported on first use: the built-in backends never need it)
         budget = float(self.config["timeout_s"]) if budget_s is None else budget_s
         try:
             resp = post_within(self._client, self._url(), payload, budget)
