@@ -481,11 +481,13 @@ def run_sweep(config: ExperimentConfig, out_dir: Path, *, workers: int = 1, over
             state["started"] = read_state(out_dir).get("started", state["started"])
         tasks = [(i, sc, m.name) for i, (sc, m) in enumerate((sc, m) for sc in scenarios for m in config.methods)]
         pending = [t for t in tasks if (t[1].id, t[2]) not in recorded.rows]
-        validate_methods(config)
         subfolders = ("",) + EPISODE_FOLDERS[:2] + (("animations",) if config.output["animation_every"] else ())
         t0 = time.perf_counter()
         with open_executor(config, digest, executor, workers, address, len(pending)) as engine:
-            engine.preflight(list({t[1].id: t[1] for t in pending}.values()))  # still before anything is written
+            # while the workers start: every method built once, then every scenario placed (in the workers);
+            # both before anything is written
+            validate_methods(config)
+            engine.preflight(list({t[1].id: t[1] for t in pending}.values()))
             make_folders(out_dir, subfolders)
             if overwrite:
                 clear_results(out_dir, keep=(STATE_FILE,))
