@@ -119,8 +119,9 @@ def figure5(df: pd.DataFrame, out: Path, ttc_cap_s: float = TTC_CAP_S,
     ax_v.axhline(conflict_ttc_s, color=_CONFLICT_COLOR, linestyle="--", linewidth=1.2,
                  label=f"conflict threshold ({conflict_ttc_s:.1f} s)")
     ax_v.set_xticks(positions)
-    ax_v.set_xticklabels([f"{method_label(m)}\n(n = {len(raw[m])})" for m in methods], fontsize=8.5,
-                         rotation=20 if len(methods) > 5 else 0, ha="right" if len(methods) > 5 else "center")
+    crowded = len(methods) > 5  # long names on two lines (at a space or before a bracket), then the count
+    ax_v.set_xticklabels([(method_label(m).replace(" (", "\n(", 1) if crowded else method_label(m))
+                          + f"\n(n = {len(raw[m])})" for m in methods], fontsize=8.5)
     ax_v.set_ylim(0.0, top)
     ax_v.set_xlim(0.4, len(methods) + 0.6)
     ax_v.set_ylabel("minimum TTC per episode (s)")
