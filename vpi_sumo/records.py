@@ -286,8 +286,8 @@ class StepRecord:
     zone_entry: bool = False
 
     def to_values(self) -> list[Any]:
-        """The trajectory CSV row, in ``STEP_COLUMNS`` order (``to_row`` without the dict: the sweep writes
-        tens of thousands of these)."""
+        """The trajectory CSV row, in ``STEP_COLUMNS`` order (``to_row`` without the dict). The sweep writes
+        its rows with ``step_rows``, which must give the same values (``tests/test_step_rows.py``)."""
         st = self.state
         return [round(self.t, 3), *(round(float(getattr(st, k)), 4) for k in _STATE_COLUMNS),
                 round(self.ego_speed, 4), self.mode, self.tier, round(self.decel_cmd, 4),

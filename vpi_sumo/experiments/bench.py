@@ -167,8 +167,8 @@ def run_bench(*, episodes: int | None = None, workers: int = 2, method: str = DE
         "steps": {k: sum(r["steps"] for r in last[k]) for k in last},
     }
     # per simulated step: a method that brakes makes its episodes longer than SUMO's own driver does
-    per_step = {k: ratio[k] * figures["steps"]["alone"] / max(figures["steps"][k], 1) for k in ratio}
-    figures["ratio_per_step"] = {k: per_step[k] for k in ("no_vision", "full")}
+    figures["ratio_per_step"] = {k: ratio[k] * figures["steps"]["alone"] / max(figures["steps"][k], 1)
+                                 for k in ("no_vision", "full")}
     if cold:
         figures["vpi_sumo_run_s"] = wall
         figures["vpi_sumo_run_peak_rss_mb"] = cold_rss
@@ -204,7 +204,7 @@ def format_bench(f: dict[str, Any]) -> str:
     lines.append("  per decision (ms, summed over the full pipeline's episodes / decisions):")
     per = f["stage_ms_per_decision"]
     lines.append("    " + "  ".join(f"{k} {v:.1f}" for k, v in per.items()))
-    frames = f.get("renders_frames", True)  # a method without a describer renders nothing
+    frames = f["renders_frames"]  # a method without a describer renders nothing
     per_frame = f"{f['render_describe_ms_per_frame']:.1f} ms" if frames else "- (this method renders no frame)"
     lines.append(f"  render + describe per 1280x720 frame: {per_frame}")
     lines.append("  peak RSS per worker: " + ", ".join(f"{r:.0f} MB" for r in f["peak_rss_mb_per_worker"]))

@@ -229,8 +229,9 @@ def cv_jobs(names: Sequence[str], buffers: Sequence[TrajectoryBuffer], y: np.nda
             pedestrians: Sequence[tuple[str, str]], splits: Sequence[tuple[np.ndarray, np.ndarray]],
             overrides: dict[str, dict[str, Any]] | None, max_train: int, seed: int
             ) -> tuple[list[tuple[Any, Callable[..., Any], tuple]], dict[tuple[str, int], tuple]]:
-    """Fit jobs of the ``<model>_jaad`` methods, one per (method, fold), and the folds whose training windows
-    hold one class only (no fit: the class is predicted), as ``(method, fold) -> (chosen, test, class)``."""
+    """Fit jobs of the ``<model>_jaad`` methods, one per (method, fold), and the plan of every fold,
+    ``(method, fold) -> (chosen, test, training windows available, class)``: ``class`` is None when the fold is
+    fitted, else the one class its training windows hold (no fit: that class is predicted)."""
     jobs: list[tuple[Any, Callable[..., Any], tuple]] = []
     plan: dict[tuple[str, int], tuple] = {}
     for method in names:
@@ -283,7 +284,7 @@ def run_baselines(sim_names: Sequence[str], models: dict[str, BaselineModel], ja
         model = models[model_of(method)]
         out[method] = BaselineOutput(prediction=np.array([seen[k][0] for k in keys], dtype=int),
                                      score=np.array([seen[k][1] for k in keys], dtype=float),
-                                     seconds=seconds if parts else 0.0,
+                                     seconds=seconds,
                                      notes=[f"trained on simulated Dataset 1: "
                                             f"{model.fit_info.get('n_train', '?')} scenarios"])
     for method in jaad_names:
@@ -308,15 +309,6 @@ def run_baselines(sim_names: Sequence[str], models: dict[str, BaselineModel], ja
         out[method] = BaselineOutput(pred, score, seconds, notes, infos)
     progress(f"  baselines: {len(jobs)} jobs on {max(1, workers)} worker(s) in {wall:.1f} s")
     return out
-
-
-def run_sim(names: Sequence[str], models: dict[str, BaselineModel], buffers: Sequence[TrajectoryBuffer],
-            keys: Sequence[str], cache: dict[str, dict[str, tuple[int, float]]], workers: int = 1
-            ) -> dict[str, BaselineOutput]:
-    """The Dataset 1 models on ``buffers``; ``cache`` (method -> key -> (prediction, score)) spares a window
-    already scored in another subset."""
-    return run_baselines(names, models, (), buffers, keys, np.zeros(len(buffers), dtype=int), [], [], cache,
-                         workers=workers)
 
 
 def run_cross_validated(names: Sequence[str], buffers: Sequence[TrajectoryBuffer], y: np.ndarray,
