@@ -1,5 +1,7 @@
 from __future__ import annotations
 
+import dataclasses
+
 import pandas as pd
 import pytest
 from evaluation_steps import drive
@@ -129,3 +131,35 @@ def test_trajectory_csv_round_trip(tmp_path) -> None:
     pd.DataFrame({"time": [0.0]}).to_csv(tmp_path / "bad.csv", index=False)
     with pytest.raises(InputError, match="bad.csv: missing column"):
         read_trajectory(tmp_path / "bad.csv")
+
+
+def _rowwise(path) -> list:
+    """The row-by-row reader the column-wise ``read_trajectory`` replaced (the reference it must equal)."""
+    from vpi_sumo.records import StateVector, StepRecord
+
+    df = pd.read_csv(path)
+    opt = lambda v: None if pd.isna(v) else float(v)  # noqa: E731
+    return [StepRecord(
+        t=float(r.time), state=StateVector(float(r.time), float(r.veh_x), float(r.veh_y), float(r.veh_vx),
+                                           float(r.veh_vy), float(r.ped_x), float(r.ped_y), float(r.ped_vx),
+                                           float(r.ped_vy), float(r.distance)),
+        ego_speed=float(r.ego_speed), mode=str(r.mode), tier=int(r.tier), decel_cmd=float(r.decel_cmd),
+        ttc=opt(r.ttc) if "ttc" in df.columns else None, in_junction=bool(r.in_junction),
+        triggered=bool(r.triggered), path_offset=float(r.path_offset), ped_in_corridor=bool(r.ped_in_corridor),
+        odometer=opt(r.odometer) if "odometer" in df.columns else None,
+        zone_entry=bool(r.zone_entry) if "zone_entry" in df.columns else False)
+        for r in df.itertuples(index=False)]
+
+
+@pytest.mark.parametrize("drop", [(), ("ttc", "odometer", "zone_entry")])
+def test_trajectory_reader_equals_the_row_by_row_reader(tmp_path, drop) -> None:
+    steps = drive([10.0] * 11 + [0.0] * 10, (20.0, 0.0), trigger_at=2, decel=[0.0] * 11 + [9.81] * 10)
+    steps = [dataclasses.replace(s, ttc=None if i % 3 else 1.25 + i, odometer=None if i % 4 == 1 else 0.5 * i,
+                                 zone_entry=i == 5, mode="EMERGENCY" if i > 10 else s.mode)
+             for i, s in enumerate(steps)]
+    path = tmp_path / "s1__m.csv"
+    pd.DataFrame([s.to_row() for s in steps]).drop(columns=list(drop)).to_csv(path, index=False)
+    got = read_trajectory(path)
+    assert got == _rowwise(path)
+    assert any(s.ttc is None for s in got) and (drop or any(s.ttc is not None for s in got))
+    assert all(type(s.tier) is int and type(s.triggered) is bool and type(s.t) is float for s in got)

@@ -36,16 +36,30 @@ def read_trajectory(path: Path) -> list[StepRecord]:
     missing = [c for c in REQUIRED_COLUMNS if c not in df.columns]
     if missing:
         raise InputError(f"{path}: missing column(s) {', '.join(missing)}")
-    has_ttc, has_odo, has_zone = "ttc" in df.columns, "odometer" in df.columns, "zone_entry" in df.columns
-    steps: list[StepRecord] = []
-    for r in df.itertuples(index=False):
-        state = StateVector(float(r.time), float(r.veh_x), float(r.veh_y), float(r.veh_vx), float(r.veh_vy),
-                            float(r.ped_x), float(r.ped_y), float(r.ped_vx), float(r.ped_vy), float(r.distance))
-        steps.append(StepRecord(
-            t=float(r.time), state=state, ego_speed=float(r.ego_speed), mode=str(r.mode), tier=int(r.tier),
-            decel_cmd=float(r.decel_cmd), ttc=_opt(r.ttc) if has_ttc else None,
-            in_junction=bool(r.in_junction), triggered=bool(r.triggered), path_offset=float(r.path_offset),
-            ped_in_corridor=bool(r.ped_in_corridor), odometer=_opt(r.odometer) if has_odo else None,
-            zone_entry=bool(r.zone_entry) if has_zone else False,
-        ))
-    return steps
+    n = len(df)
+
+    def floats(name: str) -> list[float]:
+        return [float(v) for v in df[name].tolist()]
+
+    def flags(name: str) -> list[bool]:
+        return [bool(v) for v in df[name].tolist()]
+
+    def optional(name: str) -> list[float | None]:
+        return [_opt(v) for v in df[name].tolist()] if name in df.columns else [None] * n
+
+    # column by column (a row-wise itertuples took most of the report's Figure 6 time); the same conversions
+    t, vx, vy, vvx, vvy, px, py, pvx, pvy, dist = (floats(c) for c in REQUIRED_COLUMNS[:10])
+    ego_speed, decel, offset = floats("ego_speed"), floats("decel_cmd"), floats("path_offset")
+    modes = [str(v) for v in df["mode"].tolist()]
+    tiers = [int(v) for v in df["tier"].tolist()]
+    in_junction, triggered, in_corridor = flags("in_junction"), flags("triggered"), flags("ped_in_corridor")
+    zone = flags("zone_entry") if "zone_entry" in df.columns else [False] * n
+    ttc, odo = optional("ttc"), optional("odometer")
+    return [
+        StepRecord(t=t[i], state=StateVector(t[i], vx[i], vy[i], vvx[i], vvy[i], px[i], py[i], pvx[i], pvy[i],
+                                             dist[i]),
+                   ego_speed=ego_speed[i], mode=modes[i], tier=tiers[i], decel_cmd=decel[i], ttc=ttc[i],
+                   in_junction=in_junction[i], triggered=triggered[i], path_offset=offset[i],
+                   ped_in_corridor=in_corridor[i], odometer=odo[i], zone_entry=zone[i])
+        for i in range(n)
+    ]
