@@ -1,8 +1,9 @@
 """Sub-commands of the experiments layer, the top of the house: every command that runs episodes.
 
-``run``, ``merge``, ``scenarios``, ``sumocfg``, ``watch``, ``render``, ``bench``, ``train``, ``bench-baselines``
-and ``reproduce``. Each parses its arguments here and calls one job module (sweep, export, training, bench,
-reproduce); heavy modules are imported when their command runs, so ``vpi-sumo --help`` stays fast.
+``run``, ``merge``, ``scenarios``, ``sumocfg``, ``watch``, ``render``, ``bench``, ``bench-reproduction``,
+``train``, ``bench-baselines`` and ``reproduce``. Each parses its arguments here and calls one job module (sweep,
+export, training, bench, floor, reproduce); heavy modules are imported when their command runs, so
+``vpi-sumo --help`` stays fast.
 """
 
 from __future__ import annotations
@@ -117,6 +118,17 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--no-cold", action="store_true", help="skip the cold `vpi-sumo run`")
     p.add_argument("--json", type=Path, help="also write the figures as JSON")
     p.set_defaults(func=cmd_bench)
+
+    p = subparsers.add_parser(
+        "bench-reproduction", help="the reproduction's floor: SUMO alone over every episode it runs",
+        description="Run every scenario of the paper configs with SUMO alone and weight it by the episodes "
+                    "`vpi-sumo reproduce` runs of it: the least time each stage can take on --workers cores "
+                    "(experiments/floor.py). --against DIR sets a finished reproduction's stage times beside it.")
+    p.add_argument("--against", type=Path, help="the --out folder of a finished `vpi-sumo reproduce`")
+    p.add_argument("--quick", action="store_true", help="the --quick reproduction's scenarios")
+    add_workers(p)
+    p.add_argument("--json", type=Path, help="also write the figures as JSON")
+    p.set_defaults(func=cmd_bench_reproduction)
 
     p = subparsers.add_parser("audit", help="what trivial predictors reach on a scenario set (a fair-world check)",
                               description="Run every scenario with the oracle (paper and safe presets) and report "
@@ -361,6 +373,20 @@ def cmd_bench(args: argparse.Namespace) -> int:
         check_out_file(args.json, "--json")
     figures = run_bench(episodes=args.episodes, workers=args.workers, method=args.method,
                         config_path=args.config, repeats=args.repeats, cold=not args.no_cold)
+    if args.json:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps(figures, indent=2) + "\n")
+    return 0
+
+
+def cmd_bench_reproduction(args: argparse.Namespace) -> int:
+    import json  # noqa: PLC0415
+
+    from vpi_sumo.experiments.floor import run_reproduction_floor  # noqa: PLC0415
+
+    if args.json:
+        check_out_file(args.json, "--json")
+    figures = run_reproduction_floor(workers=args.workers, against=args.against, quick=args.quick)
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps(figures, indent=2) + "\n")
