@@ -39,8 +39,8 @@ def test_floor_weights_each_scenario_by_its_episodes() -> None:
 def test_format_says_whether_the_target_is_below_the_floor() -> None:
     row = {"stage": "dataset3", "episodes": 1600, "sumo_alone_floor_s": 100.0, "floor_s": 100.0,
            "measured_s": 250.0}
-    f = {"quick": False, "workers": 2, "stages": [row], "episodes": 1600, "sumo_alone_floor_s": 100.0,
-         "floor_s": 130.0, "fits_s": 60.0, "measured_s": 300.0}
+    f = {"quick": False, "workers": 2, "repeats": 3, "stages": [row], "episodes": 1600,
+         "sumo_alone_floor_s": 100.0, "floor_s": 130.0, "fits_s": 60.0, "measured_s": 300.0}
     text = format_floor(f)
     assert "2.50x" in text and "2.31x" in text and "below the floor" in text
     assert "above" not in text
@@ -56,7 +56,8 @@ def test_cli_measures_the_quick_reproduction_against_a_finished_one(
     (done / "models" / "metrics.json").write_text(json.dumps({"models": {"lstm": {"train_seconds": 4.0},
                                                                         "svm": {"train_seconds": 0.5}}}))
     out = tmp_path / "floor.json"
-    args = ["bench-reproduction", "--quick", "--workers", "1", "--against", str(done), "--json", str(out)]
+    args = ["bench-reproduction", "--quick", "--workers", "1", "--repeats", "2", "--against", str(done),
+            "--json", str(out)]
     assert main(args) == 0
     f = json.loads(out.read_text())
     rows = {r["stage"]: r for r in f["stages"]}
@@ -68,7 +69,7 @@ def test_cli_measures_the_quick_reproduction_against_a_finished_one(
     assert all(r["sumo_alone_floor_s"] > 0 for r in rows.values())
     assert rows["train"]["floor_s"] == pytest.approx(rows["train"]["sumo_alone_floor_s"] + 4.5)
     assert rows["dataset3"]["measured_s"] == 8.0 and rows["audit"]["measured_s"] is None
-    assert f["fits_s"] == 4.5 and f["measured_s"] == 80.0
+    assert f["fits_s"] == 4.5 and f["measured_s"] == 80.0 and f["repeats"] == 2
     assert f["floor_s"] == pytest.approx(sum(r["floor_s"] for r in rows.values()))
     printed = capsys.readouterr().out
     assert "whole reproduction" in printed and "measured" in printed
@@ -82,3 +83,5 @@ def test_cli_refuses_a_folder_that_is_not_a_reproduction(tmp_path: Path,
     (tmp_path / "reproduce.json").write_text("{}")
     assert main(["bench-reproduction", "--quick", "--against", str(tmp_path)]) == 2
     assert "not a reproduce.json" in capsys.readouterr().err
+    assert main(["bench-reproduction", "--quick", "--repeats", "0"]) == 2
+    assert "--repeats" in capsys.readouterr().err

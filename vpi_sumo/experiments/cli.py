@@ -126,6 +126,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                     "(experiments/floor.py). --against DIR sets a finished reproduction's stage times beside it.")
     p.add_argument("--against", type=Path, help="the --out folder of a finished `vpi-sumo reproduce`")
     p.add_argument("--quick", action="store_true", help="the --quick reproduction's scenarios")
+    p.add_argument("--repeats", type=int, default=3, help="runs of each scenario; the least counts (default 3)")
     add_workers(p)
     p.add_argument("--json", type=Path, help="also write the figures as JSON")
     p.set_defaults(func=cmd_bench_reproduction)
@@ -386,7 +387,8 @@ def cmd_bench_reproduction(args: argparse.Namespace) -> int:
 
     if args.json:
         check_out_file(args.json, "--json")
-    figures = run_reproduction_floor(workers=args.workers, against=args.against, quick=args.quick)
+    figures = run_reproduction_floor(workers=args.workers, against=args.against, quick=args.quick,
+                                     repeats=args.repeats)
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps(figures, indent=2) + "\n")

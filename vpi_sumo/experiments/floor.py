@@ -3,8 +3,9 @@
 Every episode of ``vpi-sumo reproduce`` is a SUMO simulation of its scenario, so no implementation of the method
 can run a stage faster than SUMO driving the same scenarios alone (the bench's phase (a): the world exactly as a
 sweep builds it, no perception, reasoning or control), once per episode, spread over the workers. This command
-measures that, once per scenario of each stage's config, and weights it by the number of episodes the stage runs
-for the scenario (its methods; the audit runs every scenario twice, the buffer collection once). The supervised
+measures that for each scenario of each stage's config (the least of ``--repeats`` runs) and weights it by the
+number of episodes the stage runs of the scenario (its methods; the audit runs every scenario twice, the buffer
+collection once). The supervised
 baselines' fits add their own work (``models/metrics.json`` of an earlier reproduction records their seconds);
 the floor counts them as if they ran on all the workers at once beside nothing else.
 
@@ -79,15 +80,19 @@ def _alone(runner: Any, indices: list[int]) -> list[tuple[int, float]]:
     return out
 
 
-def measure_alone(config: Any, workers: int) -> list[float]:
-    """Seconds of each scenario of ``config`` with SUMO alone, in scenario order (one pool; a first episode per
-    worker, untimed, warms its caches)."""
+def measure_alone(config: Any, workers: int, repeats: int = 3) -> list[float]:
+    """Seconds of each scenario of ``config`` with SUMO alone, in scenario order: the least of ``repeats``
+    passes (one pool; a first episode per worker, untimed, warms its caches)."""
     n = len(config.scenarios)
+    best = [float("inf")] * n
     with EpisodePool(config, workers) as pool:
         pool.map(_alone, [[i % n] for i in range(pool.size)])
-        chunks = [list(range(n))[w::pool.size] for w in range(pool.size)]
-        times = dict(pair for chunk in pool.map(_alone, chunks) for pair in chunk)
-    return [times[i] for i in range(n)]
+        for r in range(repeats):  # each pass deals the scenarios to the workers in another order
+            order = list(range(n))[r % n:] + list(range(n))[:r % n]
+            for chunk in pool.map(_alone, [order[w::pool.size] for w in range(pool.size)]):
+                for i, seconds in chunk:
+                    best[i] = min(best[i], seconds)
+    return best
 
 
 def _measured(against: Path | None) -> tuple[dict[str, float], float | None, float | None]:
@@ -115,8 +120,10 @@ def _measured(against: Path | None) -> tuple[dict[str, float], float | None, flo
 
 
 def run_reproduction_floor(*, workers: int = 2, against: Path | None = None, quick: bool = False,
-                           configs_dir: Path | None = None) -> dict[str, Any]:
+                           configs_dir: Path | None = None, repeats: int = 3) -> dict[str, Any]:
     """Measure and print the floor (see the module docstring); returns the figures."""
+    if repeats < 1:
+        raise InputError("--repeats: must be at least 1")
     from vpi_sumo.baselines.protocol import TEST_FRACTION  # noqa: PLC0415
     from vpi_sumo.experiments.reproduce import NO_PEDESTRIAN, SUPERVISED, Plan, read_paper_config  # noqa: PLC0415
 
@@ -129,7 +136,7 @@ def run_reproduction_floor(*, workers: int = 2, against: Path | None = None, qui
     configs[NO_PEDESTRIAN] = read_paper_config(NO_PEDESTRIAN, plan.configs_dir, count=plan.counts.get("dataset3"))
     n1 = len(configs["dataset1"].scenarios)
     loads = stage_loads(configs, SUPERVISED, round(TEST_FRACTION * n1))
-    times = {name: measure_alone(cfg, workers) for name, cfg in configs.items()}
+    times = {name: measure_alone(cfg, workers, repeats) for name, cfg in configs.items()}
     rows = []
     for load in loads:
         episodes, floor = floor_seconds(times[load.config], load, workers)
@@ -139,7 +146,7 @@ def run_reproduction_floor(*, workers: int = 2, against: Path | None = None, qui
         rows.append({"stage": key, "episodes": episodes, "sumo_alone_floor_s": floor,
                      "floor_s": floor + fit_share, "measured_s": measured.get(key)})
     figures: dict[str, Any] = {
-        "workers": workers, "quick": quick, "stages": rows,
+        "workers": workers, "quick": quick, "repeats": repeats, "stages": rows,
         "episodes": sum(r["episodes"] for r in rows),
         "sumo_alone_floor_s": sum(r["sumo_alone_floor_s"] for r in rows),
         "fits_s": fits, "measured_s": measured_total,
@@ -151,7 +158,8 @@ def run_reproduction_floor(*, workers: int = 2, against: Path | None = None, qui
 
 def format_floor(f: dict[str, Any]) -> str:
     lines = [f"vpi-sumo bench-reproduction: SUMO alone over every episode of the reproduction"
-             f"{' (--quick)' if f['quick'] else ''}, {f['workers']} workers",
+             f"{' (--quick)' if f['quick'] else ''}, {f['workers']} workers, each scenario the least of "
+             f"{f['repeats']} runs",
              f"  {'stage':<24} {'episodes':>8} {'SUMO alone':>11} {'floor':>9} {'measured':>9} {'/ floor':>7}"]
     for r in f["stages"]:
         m = r["measured_s"]
