@@ -21,7 +21,7 @@ def test_stage_loads_follow_the_reproduction() -> None:
                "dataset3": _config("a"), "dataset3_no_pedestrian": _config("a", "b")}
     loads = stage_loads(configs, ("svm", "lstm", "capformer"), test_size=34)
     assert [(s.name, s.config, s.per_scenario, s.subset) for s in loads] == [
-        ("train (buffers)", "dataset1", 1, None), ("dataset1", "dataset1", 2, None),
+        ("train", "dataset1", 1, None), ("dataset1", "dataset1", 2, None),
         ("audit", "dataset1", 2, None),
         ("dataset1_supervised", "dataset1", 2, 34), ("dataset2", "dataset2", 3, None),
         ("dataset3", "dataset3", 1, None), ("dataset3_no_pedestrian", "dataset3_no_pedestrian", 2, None)]

@@ -47,7 +47,8 @@ def stage_loads(configs: dict[str, Any], supervised: Sequence[str], test_size: i
         methods = configs["dataset1"].methods
         plain = sum(m.reasoner not in supervised for m in methods)
         learned = len(methods) - plain
-        loads += [StageLoad("train (buffers)", "dataset1", 1), StageLoad("dataset1", "dataset1", plain),
+        # the train stage's episodes are the buffer collection (its fits come from metrics.json)
+        loads += [StageLoad("train", "dataset1", 1), StageLoad("dataset1", "dataset1", plain),
                   StageLoad("audit", "dataset1", 2)]
         if learned:
             loads.append(StageLoad("dataset1_supervised", "dataset1", learned, subset=test_size))
@@ -140,11 +141,10 @@ def run_reproduction_floor(*, workers: int = 2, against: Path | None = None, qui
     rows = []
     for load in loads:
         episodes, floor = floor_seconds(times[load.config], load, workers)
-        key = "train" if load.name.startswith("train") else load.name
         # the train stage collects the buffers, then fits: the fits' work spread over the workers (perfect packing)
-        fit_share = (fits or 0.0) / workers if key == "train" else 0.0
-        rows.append({"stage": key, "episodes": episodes, "sumo_alone_floor_s": floor,
-                     "floor_s": floor + fit_share, "measured_s": measured.get(key)})
+        fit_share = (fits or 0.0) / workers if load.name == "train" else 0.0
+        rows.append({"stage": load.name, "episodes": episodes, "sumo_alone_floor_s": floor,
+                     "floor_s": floor + fit_share, "measured_s": measured.get(load.name)})
     figures: dict[str, Any] = {
         "workers": workers, "quick": quick, "repeats": repeats, "stages": rows,
         "episodes": sum(r["episodes"] for r in rows),
