@@ -124,7 +124,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         description="Run every scenario of the paper configs with SUMO alone and weight it by the episodes "
                     "`vpi-sumo reproduce` runs of it: the least time each stage can take on --workers cores "
                     "(experiments/floor.py). --against DIR sets a finished reproduction's stage times beside it.")
-    p.add_argument("--against", type=Path, help="the --out folder of a finished `vpi-sumo reproduce`")
+    p.add_argument("--against", type=Path, metavar="DIR",
+                   help="the --out folder of a finished `vpi-sumo reproduce`")
     p.add_argument("--quick", action="store_true", help="the --quick reproduction's scenarios")
     p.add_argument("--repeats", type=int, default=3, help="runs of each scenario; the least counts (default 3)")
     add_workers(p)
