@@ -19,7 +19,6 @@ from vpi_sumo.realworld.adapters import KinematicAdapter, labelled_windows
 from vpi_sumo.realworld.baselines import (
     jaad_model_config,
     run_baselines,
-    run_cross_validated,
     subsample,
     window_steps,
 )
@@ -84,8 +83,9 @@ def test_jaad_trained_baselines_are_scored_out_of_fold() -> None:
     y = np.array([int(w.intent == "non_yielding") for w in windows])
     videos = [w.video_id for w in windows]
     splits = folds(y, videos, 4, seed=0)
-    out = run_cross_validated(JAAD_METHODS, [w.buffer for w in windows], y,
-                              [(w.video_id, w.ped_id) for w in windows], splits, TINY, max_train=10, seed=0)
+    out = run_baselines((), {}, JAAD_METHODS, [w.buffer for w in windows], [""] * len(windows), y,
+                        [(w.video_id, w.ped_id) for w in windows], splits, {}, overrides=TINY, max_train=10,
+                        seed=0)
     # the signal is trivially separable: the SVM, trained on the other videos only, gets every window right
     assert np.array_equal(out["svm_jaad"].prediction, y)
     for name, res in out.items():

@@ -309,14 +309,3 @@ def run_baselines(sim_names: Sequence[str], models: dict[str, BaselineModel], ja
         out[method] = BaselineOutput(pred, score, seconds, notes, infos)
     progress(f"  baselines: {len(jobs)} jobs on {max(1, workers)} worker(s) in {wall:.1f} s")
     return out
-
-
-def run_cross_validated(names: Sequence[str], buffers: Sequence[TrajectoryBuffer], y: np.ndarray,
-                        pedestrians: Sequence[tuple[str, str]], splits: Sequence[tuple[np.ndarray, np.ndarray]],
-                        overrides: dict[str, dict[str, Any]] | None = None, max_train: int = DEFAULT_MAX_TRAIN,
-                        seed: int = 0, progress: Callable[[str], None] = lambda _m: None, workers: int = 1
-                        ) -> dict[str, BaselineOutput]:
-    """Each ``<model>_jaad`` of ``names``, trained per fold on the training windows (the networks on a
-    ``subsample``, with ``jaad_model_config``) and scored on the held-out windows."""
-    return run_baselines((), {}, names, buffers, [""] * len(buffers), y, pedestrians, splits, {},
-                         overrides=overrides, max_train=max_train, seed=seed, workers=workers, progress=progress)
