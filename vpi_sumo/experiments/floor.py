@@ -126,15 +126,10 @@ def run_reproduction_floor(*, workers: int = 2, against: Path | None = None, qui
     if repeats < 1:
         raise InputError("--repeats: must be at least 1")
     from vpi_sumo.baselines.protocol import TEST_FRACTION  # noqa: PLC0415
-    from vpi_sumo.experiments.reproduce import NO_PEDESTRIAN, SUPERVISED, Plan, read_paper_config  # noqa: PLC0415
+    from vpi_sumo.experiments.reproduce import SUPERVISED, Plan, plan_configs  # noqa: PLC0415
 
     measured, measured_total, fits = _measured(against)
-    plan = Plan.make(Path("."), quick=quick, configs_dir=configs_dir)
-    configs: dict[str, Any] = {}
-    for name in plan.datasets:
-        configs[name] = read_paper_config(name, plan.configs_dir, count=plan.counts.get(name),
-                                          alphas=plan.alphas if name == "dataset2" else None)
-    configs[NO_PEDESTRIAN] = read_paper_config(NO_PEDESTRIAN, plan.configs_dir, count=plan.counts.get("dataset3"))
+    configs = plan_configs(Plan.make(Path("."), quick=quick, configs_dir=configs_dir))
     n1 = len(configs["dataset1"].scenarios)
     loads = stage_loads(configs, SUPERVISED, round(TEST_FRACTION * n1))
     times = {name: measure_alone(cfg, workers, repeats) for name, cfg in configs.items()}

@@ -94,6 +94,19 @@ def read_paper_config(name: str, configs_dir: Path | None = None, *, count: int 
     return config_from_dict(raw, base_dir=path.parent, path=path)
 
 
+def plan_configs(plan: Plan, model_dir: Path | None = None) -> dict[str, ExperimentConfig]:
+    """The configs ``plan`` runs, by name: each of its datasets at the plan's scale (Dataset 2 cut to its α
+    variants) and, with Dataset 3, the no-pedestrian baseline; the supervised methods read ``model_dir``."""
+    configs: dict[str, ExperimentConfig] = {}
+    for name in plan.datasets:
+        configs[name] = read_paper_config(name, plan.configs_dir, count=plan.counts.get(name),
+                                          alphas=plan.alphas if name == "dataset2" else None, model_dir=model_dir)
+    if "dataset3" in plan.datasets:
+        configs[NO_PEDESTRIAN] = read_paper_config(NO_PEDESTRIAN, plan.configs_dir,
+                                                   count=plan.counts.get("dataset3"))
+    return configs
+
+
 def _variant_alpha(table: Any) -> float | None:
     """The child α a method table of dataset2.toml configures (an α-sensitivity variant), else None."""
     alpha = table.get("controller_options", {}).get("alpha", {}) if isinstance(table, dict) else {}
@@ -273,15 +286,7 @@ def run_reproduction(plan: Plan, *, workers: int = 1, overwrite: bool = False, r
             plan = replace(plan, reuse_models=True)
     else:
         check_out(plan, overwrite)
-    # every config is read (and so validated) before anything runs
-    configs: dict[str, ExperimentConfig] = {}
-    for name in plan.datasets:
-        configs[name] = read_paper_config(name, plan.configs_dir, count=plan.counts.get(name),
-                                          alphas=plan.alphas if name == "dataset2" else None,
-                                          model_dir=plan.out / "models")
-    if "dataset3" in plan.datasets:
-        configs[NO_PEDESTRIAN] = read_paper_config(NO_PEDESTRIAN, plan.configs_dir,
-                                                   count=plan.counts.get("dataset3"))
+    configs = plan_configs(plan, model_dir=plan.out / "models")  # every config validated before anything runs
     plan.out.mkdir(parents=True, exist_ok=True)
     started = dt.datetime.now(dt.UTC)
     t0 = time.perf_counter()

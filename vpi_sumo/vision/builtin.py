@@ -369,8 +369,7 @@ class BuiltinDescriber(VisionDescriber):
                 demographic: AgeGroup = "senior"
             else:
                 demographic = "child" if height < float(self.config["child_max_height_m"]) else "adult"
-            skin = cv2.inRange(img[y:y + h, x:x + w], tuple(max(0, c - 14) for c in palette.SKIN),
-                               tuple(min(255, c + 14) for c in palette.SKIN)) > 0
+            skin = _match(img[y:y + h, x:x + w], palette.SKIN)
             eyes = _match(img[y:y + h, x:x + w], palette.EYES, 10)
             gaze = read_gaze(skin, eyes, comp | eyes, False, lateral, z)
             out.append(PedestrianObservation(
