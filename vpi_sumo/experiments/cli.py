@@ -12,6 +12,7 @@ import argparse
 import os
 import sys
 from pathlib import Path
+from typing import Any
 
 from vpi_sumo.errors import InputError
 from vpi_sumo.files import check_out_dir, check_out_file
@@ -366,33 +367,32 @@ def cmd_render(args: argparse.Namespace) -> int:
     return 0
 
 
-def cmd_bench(args: argparse.Namespace) -> int:
-    import json  # noqa: PLC0415
+def _figures_to_json(path: Path | None, figures: dict[str, Any]) -> None:
+    """A benchmark's ``--json`` file (its path checked with ``check_out_file`` before the benchmark ran)."""
+    if path is not None:
+        import json  # noqa: PLC0415
 
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(figures, indent=2) + "\n")
+
+
+def cmd_bench(args: argparse.Namespace) -> int:
     from vpi_sumo.experiments.bench import run_bench  # noqa: PLC0415
 
     if args.json:
         check_out_file(args.json, "--json")
-    figures = run_bench(episodes=args.episodes, workers=args.workers, method=args.method,
-                        config_path=args.config, repeats=args.repeats, cold=not args.no_cold)
-    if args.json:
-        args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps(figures, indent=2) + "\n")
+    _figures_to_json(args.json, run_bench(episodes=args.episodes, workers=args.workers, method=args.method,
+                                          config_path=args.config, repeats=args.repeats, cold=not args.no_cold))
     return 0
 
 
 def cmd_bench_reproduction(args: argparse.Namespace) -> int:
-    import json  # noqa: PLC0415
-
     from vpi_sumo.experiments.floor import run_reproduction_floor  # noqa: PLC0415
 
     if args.json:
         check_out_file(args.json, "--json")
-    figures = run_reproduction_floor(workers=args.workers, against=args.against, quick=args.quick,
-                                     repeats=args.repeats)
-    if args.json:
-        args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps(figures, indent=2) + "\n")
+    _figures_to_json(args.json, run_reproduction_floor(workers=args.workers, against=args.against,
+                                                       quick=args.quick, repeats=args.repeats))
     return 0
 
 
