@@ -7,6 +7,7 @@ import json
 import pytest
 
 from vpi_sumo.cli import main
+from vpi_sumo.experiments import bench
 from vpi_sumo.experiments.bench import NO_VISION, bench_config, run_bench
 from vpi_sumo.experiments.episode import STAGES
 
@@ -42,7 +43,6 @@ def test_bench_figures_add_up(capsys: pytest.CaptureFixture[str]) -> None:
 
 def test_ratios_are_medians_of_each_repeats_own_ratio(monkeypatch: pytest.MonkeyPatch) -> None:
     """A slow spell on one phase of one repeat moves the ratio of medians, not the median of ratios."""
-    from vpi_sumo.experiments import bench
 
     # the untimed warm-up of each phase, then (a), (b), (c) per repeat: the machine runs slow through repeat 2,
     # and then once more during (b) of repeat 3 (its ratio of medians would be 1.6)
@@ -72,3 +72,17 @@ def test_a_method_without_a_describer_claims_no_frame_target(capsys: pytest.Capt
     f = run_bench(episodes=2, workers=1, method="rule_based", repeats=1, cold=False)
     out = capsys.readouterr().out
     assert f["renders_frames"] is False and "this method renders no frame" in out and "6 ms" not in out
+
+
+def test_the_package_bytecode_cache_is_written_and_cleared(monkeypatch: pytest.MonkeyPatch, tmp_path) -> None:  # noqa: ANN001
+    package = tmp_path / "pkg"
+    (package / "sub").mkdir(parents=True)
+    (package / "a.py").write_text("X = 1\n")
+    (package / "sub" / "b.py").write_text("Y = 2\n")
+    monkeypatch.setattr(bench, "PACKAGE_DIR", package)
+    assert bench.package_bytecode() == []
+    bench.compile_package()
+    names = sorted(p.name.split(".")[0] for p in bench.package_bytecode())
+    assert names == ["a", "b"]
+    bench.clear_package_bytecode()
+    assert bench.package_bytecode() == [] and (package / "a.py").is_file()

@@ -13,7 +13,10 @@ shared machine then moves both sides of a ratio, not whichever phase it fell on)
 
 Then, cold, ``vpi-sumo run CONFIG --methods METHOD`` itself in a fresh process (start-up, loading, pre-flight,
 workers, writing the results folder: everything a user waits for), against the mean of the (a) run just
-before it and one more just after it. Per-stage milliseconds come
+before it and one more just after it. Python caches the package's compiled modules at a first run and reads
+them at every later one; where the environment forbids writing that cache (``PYTHONDONTWRITEBYTECODE``), every
+process compiles the package afresh, so the bench times the cold run both ways: without the cache, then with it
+written once (``compile_package``), as a user's every run after the first has it. Per-stage milliseconds come
 from the episode loop's own clocks (``EpisodeOutput.timings``); peak RSS is each worker's ``ru_maxrss``.
 """
 
@@ -36,6 +39,7 @@ from vpi_sumo.experiments.episode import STAGES
 from vpi_sumo.experiments.pool import EpisodePool
 from vpi_sumo.simulation.network import REPO_ROOT
 
+PACKAGE_DIR = Path(__file__).resolve().parents[1]
 DEFAULT_CONFIG = REPO_ROOT / "experiments" / "paper" / "dataset3.toml"
 DEFAULT_METHOD = "few_shot"
 #: issue targets the bench reports against
@@ -117,6 +121,27 @@ def _cold_run(config_path: Path, method: str, workers: int, episodes: int | None
     return wall, rss
 
 
+def package_bytecode() -> list[Path]:
+    """This interpreter's cached bytecode files of the package's modules."""
+    tag = sys.implementation.cache_tag
+    return sorted(p for p in PACKAGE_DIR.rglob(f"__pycache__/*.{tag}.pyc"))
+
+
+def clear_package_bytecode() -> None:
+    """Remove the package's bytecode cache: in an environment that never writes one (``PYTHONDONTWRITEBYTECODE``)
+    its natural state."""
+    for path in package_bytecode():
+        path.unlink()
+
+
+def compile_package() -> None:
+    """Write the package's bytecode cache, as Python does at a first run where writing it is allowed (here the
+    environment forbids it: ``PYTHONDONTWRITEBYTECODE``; Python still reads a cache that is there)."""
+    import compileall  # noqa: PLC0415
+
+    compileall.compile_dir(PACKAGE_DIR, quiet=1)
+
+
 def run_bench(*, episodes: int | None = None, workers: int = 2, method: str = DEFAULT_METHOD,
               config_path: Path | None = None, repeats: int = 3, cold: bool = True) -> dict[str, Any]:
     if repeats < 1:
@@ -146,8 +171,17 @@ def run_bench(*, episodes: int | None = None, workers: int = 2, method: str = DE
                     for r in results:
                         rss[r["pid"]] = max(rss.get(r["pid"], 0.0), r["rss_mb"])
             if cold:  # `vpi-sumo run` cold right after an (a) and before another: both see the same machine
+                before = walls["alone"][-1]
+                if sys.flags.dont_write_bytecode:
+                    # as this environment has it: every process compiles the package's modules afresh
+                    clear_package_bytecode()
+                    wall_uncached, _ = _cold_run(path, method, workers, episodes)
+                    after = _phase(pool, n, "alone", out_dir)[0]
+                    uncached = (wall_uncached, (before + after) / 2)
+                    before = after
+                    compile_package()
                 wall, cold_rss = _cold_run(path, method, workers, episodes)
-                around = [walls["alone"][-1], _phase(pool, n, "alone", out_dir)[0]]
+                around = [before, _phase(pool, n, "alone", out_dir)[0]]
     med = {k: statistics.median(v) for k, v in walls.items()}
     # each ratio is the median over the repeats of that repeat's own ratio: a slow spell of the machine then
     # moves numerator and denominator together instead of whichever phase it happened to fall on
@@ -174,6 +208,9 @@ def run_bench(*, episodes: int | None = None, workers: int = 2, method: str = DE
         figures["vpi_sumo_run_peak_rss_mb"] = cold_rss
         figures["sumo_alone_around_cold_s"] = statistics.mean(around)
         figures["ratio_run_cold"] = wall / figures["sumo_alone_around_cold_s"]
+        if sys.flags.dont_write_bytecode:
+            figures["vpi_sumo_run_uncached_s"] = uncached[0]
+            figures["ratio_run_cold_uncached"] = uncached[0] / uncached[1]
     print(format_bench(figures))
     return figures
 
@@ -199,6 +236,11 @@ def format_bench(f: dict[str, Any]) -> str:
                      f"{f['ratio_run_cold']:.2f}x   (against (a) just before and after it: "
                      f"{f['sumo_alone_around_cold_s']:.2f} s; peak RSS of its largest process "
                      f"{f['vpi_sumo_run_peak_rss_mb']:.0f} MB)")
+        if "vpi_sumo_run_uncached_s" in f:
+            uncached = f["vpi_sumo_run_uncached_s"]
+            lines.append(f"      the same, compiling the package in every process: {uncached:7.2f} s   "
+                         f"{f['ratio_run_cold_uncached']:.2f}x   (this environment sets PYTHONDONTWRITEBYTECODE; "
+                         "(d) ran with the cache written once, as any run after a user's first has it)")
     lines.append(f"  worker start-up (spawn, imports, first SUMO load), paid once per sweep: "
                  f"{f['worker_start_s']:.2f} s")
     lines.append("  per decision (ms, summed over the full pipeline's episodes / decisions):")

@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import functools
 import math
+import threading
 import time
 from dataclasses import dataclass
 from typing import Any
@@ -71,13 +72,33 @@ def _saturated_min_diff() -> np.ndarray:
     return table
 
 
+class _Scratch(threading.local):
+    """Whole-frame single-channel buffers, kept per thread and reused from frame to frame. A fresh frame-sized
+    array can come from memory the allocator handed back to the system, and then costs a page fault per 4 KiB
+    at first touch (about 3 ms per 1280 x 720 plane on a virtual machine); reused buffers cost none."""
+
+    def planes(self, shape: tuple[int, int], n: int) -> list[np.ndarray]:
+        have: list[np.ndarray] = getattr(self, "_planes", [])
+        if len(have) < n or have[0].shape != shape:
+            have = [np.empty(shape, np.uint8) for _ in range(n)]
+            self._planes = have
+        return have[:n]
+
+
+_scratch = _Scratch()
+
+
 def clothing_mask(img: np.ndarray) -> np.ndarray:
     """255 where a BGR pixel's HSV saturation >= ``CLOTHING_MIN_SAT`` and value >= ``CLOTHING_MIN_VAL``, else 0:
-    ``cv2.inRange(cv2.cvtColor(img, BGR2HSV), (0, S, V), (180, 255, 255))`` without the whole-frame HSV image."""
-    b, g, r = cv2.split(img)
-    hi = cv2.max(cv2.max(b, g), r)
-    diff = cv2.subtract(hi, cv2.min(cv2.min(b, g), r))
-    return cv2.compare(diff, cv2.LUT(hi, _saturated_min_diff()), cv2.CMP_GE)
+    ``cv2.inRange(cv2.cvtColor(img, BGR2HSV), (0, S, V), (180, 255, 255))`` without the whole-frame HSV image.
+    The mask is written into this thread's scratch buffer: it is valid until the thread's next call."""
+    b, g, r, hi, lo, least = _scratch.planes(img.shape[:2], 6)
+    cv2.split(img, [b, g, r])
+    cv2.max(cv2.max(b, g, dst=hi), r, dst=hi)
+    cv2.min(cv2.min(b, g, dst=lo), r, dst=lo)
+    cv2.subtract(hi, lo, dst=lo)  # max - min
+    cv2.LUT(hi, _saturated_min_diff(), dst=least)
+    return cv2.compare(lo, least, cv2.CMP_GE, dst=b)
 
 
 def _colour_box(colour: palette.Colour, tol: int) -> tuple[tuple[int, ...], tuple[int, ...]]:
