@@ -120,25 +120,34 @@ def test_frames_and_descriptions_are_unchanged() -> None:
 
 # ---- the fast building blocks equal the plain ones on arbitrary input ------------------------------------------
 
-def test_clipper_shortcuts_equal_the_plain_clipper() -> None:
-    """The renderer's clipper (vertex lists, planes that no vertex comes near skipped) against ``clip_to_frustum``
-    then projection, on random camera-space polygons, many of them crossing or touching the planes."""
+def test_batched_clipper_equals_the_plain_clipper() -> None:
+    """The renderer's clipper (every polygon at once, each plane applied to all of them) against
+    ``clip_to_frustum`` then projection, polygon by polygon, on random camera-space polygons, many of them crossing
+    or touching the planes; in one batch of 4,000 and in batches of one, two and three."""
     cam = PinholeCamera(0.0, 0.0, 0.0)
     k = front._frustum(cam.width, cam.f)[0]
     rng = np.random.default_rng(11)
+    polys = []
     for _ in range(4000):
         n = int(rng.integers(3, 9))
         z = rng.choice([rng.uniform(-5.0, 60.0), front.NEAR_M], size=n, p=[0.8, 0.2])
         x = rng.uniform(-1.5, 1.5, n) * k * np.abs(z) + rng.choice([0.0, 1.0], n) * rng.normal(0, 0.5, n)
         on_plane = rng.random(n) < 0.15
         x[on_plane] = np.sign(rng.normal(size=on_plane.sum())) * k * z[on_plane]
-        poly = np.column_stack([x, rng.uniform(-3.0, 1.4, n), z])
-        plain = front.clip_to_frustum(poly, cam)
-        got = front._clip_project(poly, cam)
-        if len(plain) < 3:
-            assert got is None
-        else:
-            assert got is not None and np.array_equal(got, front._pixels(cam, plain))
+        polys.append(np.column_stack([x, rng.uniform(-3.0, 1.4, n), z]))
+    polys.append(np.zeros((2, 3)))  # less than a triangle to begin with
+    batches = [polys] + [polys[i:i + size] for size in (1, 2, 3) for i in range(0, 300, size)]
+    removed = 0
+    for batch in batches:
+        for poly, got in zip(batch, front._clip_project_many(batch, cam), strict=True):
+            plain = front.clip_to_frustum(poly, cam)
+            if len(plain) < 3:
+                assert got is None
+                removed += 1
+            else:
+                assert got is not None and np.array_equal(got, front._pixels(cam, plain))
+    assert 100 < removed < 1000  # the planes did remove polygons, and not most of them
+    assert front._clip_project_many([], cam) == []
 
 
 def test_colour_matches_equal_the_plain_formula_for_every_colour() -> None:

@@ -7,13 +7,14 @@ camera space before projection, so things behind or beside the camera never wrap
 
 Speed (a frame is rendered at every trigger and animation step): the static scenery is reduced once per network
 to stacked arrays (``_ground_cache``, ``_building_cache``), and each frame transforms, culls and projects all of
-it with a few vectorised numpy calls; equal ground polygons go to fillPoly as one (n, m, 2) block. Only polygons
-that cross a clipping plane go through the per-vertex clipper (``_clip_project``, on Python floats), and only
-against the planes they cross. Every pixel coordinate is computed by the same floating-point operations, in the
-same order, as the one-polygon-at-a-time renderer this replaced: elementwise numpy arithmetic and Python float
-arithmetic round alike, reductions keep their shapes, and the side planes' distances stay ``@ normal`` (whose rows
-do not depend on the batch they are computed in). What is left out of a fillPoly call paints no pixel: windows
-wholly beyond the image border. The frames are frozen byte for byte by ``tests/render/test_frame_identity.py``.
+it with a few vectorised numpy calls; equal ground polygons go to fillPoly as one (n, m, 2) block. The polygons
+that cross a clipping plane are clipped together, one plane at a time over all of them (``_clip_project_many``).
+Every pixel coordinate is computed by the same floating-point operations, in the same order, as the
+one-polygon-at-a-time renderer this replaced: elementwise numpy arithmetic and Python float arithmetic round
+alike, reductions keep their shapes, and the side planes' distances stay ``@ normal`` (whose rows do not depend
+on the batch they are computed in, for two rows or more; a single row is computed differently). What is left
+out of a fillPoly call paints no pixel: windows wholly beyond the image border. The frames are frozen byte for
+byte by ``tests/render/test_frame_identity.py``.
 """
 
 from __future__ import annotations
@@ -35,9 +36,6 @@ from vpi_sumo.render.geometry import SceneGeometry
 NEAR_M = 0.3
 SIDE_MARGIN = 1.15  # clip planes a little outside the 120 deg frustum
 MAX_RANGE_M = 260.0
-# a vertex this far inside a side plane cannot come out on the other side through the rounding of the clipper's
-# own plane distance (~1e-13 m at these coordinates), so that plane leaves its polygon unchanged
-PLANE_SLACK_M = 1e-6
 OFFSCREEN_PX = 2.0  # a window whose corners all lie this far beyond one image border paints no pixel
 
 
@@ -85,7 +83,7 @@ def _frustum(width: int, f: float) -> tuple[float, Planes]:
 
 
 def clip_to_frustum(cam_poly: np.ndarray, cam: PinholeCamera) -> np.ndarray:
-    """The plain clipper: near plane, then the two side planes, in turn (``_clip_project`` must agree)."""
+    """The plain clipper: near plane, then the two side planes, in turn (``_clip_project_many`` must agree)."""
     for normal, offset in _frustum(cam.width, cam.f)[1]:
         cam_poly = clip_polygon(cam_poly, normal, offset)
         if len(cam_poly) < 3:
@@ -93,35 +91,66 @@ def clip_to_frustum(cam_poly: np.ndarray, cam: PinholeCamera) -> np.ndarray:
     return cam_poly
 
 
-def _clip_project(poly: np.ndarray, cam: PinholeCamera, side_dist: tuple[list[float], list[float]] | None = None
-                  ) -> np.ndarray | None:
-    """``clip_to_frustum`` then ``_pixels``; None when less than a triangle is left.
+def _clip_batch(v: np.ndarray, counts: np.ndarray, dist: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``_sutherland_hodgman`` of many polygons against one plane at once: vertices ``v`` (M, 3) polygon after
+    polygon, ``counts`` (P,) all >= 1, signed distances ``dist`` (M,). Every output vertex comes from the same
+    elementwise operations, in the same order, as the vertex-list clipper's; a polygon wholly inside comes out
+    as it went in. Returns the vertices and the new counts (0 for a polygon wholly outside)."""
+    ends = np.cumsum(counts)
+    starts = ends - counts
+    nxt = np.arange(1, len(v) + 1)
+    nxt[ends - 1] = starts
+    inside = dist >= 0
+    cross = inside != inside[nxt]
+    emit = inside.astype(np.intp) + cross
+    pos = np.cumsum(emit) - emit
+    out = np.empty((int(pos[-1] + emit[-1]), 3))
+    out[pos[inside]] = v[inside]
+    i = np.flatnonzero(cross)
+    j = nxt[i]
+    da, db = dist[i], dist[j]
+    a = v[i]
+    out[pos[i] + inside[i]] = a + (v[j] - a) * (da / (da - db))[:, None]
+    return out, np.add.reduceat(emit, starts)
 
-    Works on vertex lists and skips the planes no vertex comes near (they would leave the polygon as it is): the
-    near plane's distance is exactly ``z - NEAR_M`` (its normal has zeros where x and y would enter), a side
-    plane is skipped only when every vertex is ``PLANE_SLACK_M`` inside it, and otherwise keeps its
-    ``@ normal - offset``; ``side_dist`` may bring those distances for the polygon's own vertices, computed for
-    many polygons at once (the rows of ``@`` come out the same either way)."""
-    pts = poly.tolist()
-    if len(pts) < 3:
-        return None
-    if any(p[2] < NEAR_M for p in pts):
-        pts = _sutherland_hodgman(pts, [p[2] - NEAR_M for p in pts])
-        if len(pts) < 3:
-            return None
-        side_dist = None
-    k, planes = _frustum(cam.width, cam.f)
-    for i, (sign, (normal, offset)) in enumerate(zip((-1.0, 1.0), planes[1:], strict=True)):  # x <= kz, -x <= kz
-        if all(k * z + sign * x > PLANE_SLACK_M for x, _, z in pts):
-            continue
-        dist = side_dist[i] if side_dist is not None else (np.array(pts) @ normal - offset).tolist()
-        if min(dist) < 0:
-            pts = _sutherland_hodgman(pts, dist)
-            if len(pts) < 3:
-                return None
-            side_dist = None
-    f, cx, cy = cam.f, cam.cx, cam.cy  # _pixels' arithmetic, for a few vertices
-    return np.array([(round((cx + x * (f / z)) * 4), round((cy + y * (f / z)) * 4)) for x, y, z in pts], np.int32)
+
+def _clip_project_many(polys: list[np.ndarray], cam: PinholeCamera) -> list[np.ndarray | None]:
+    """``clip_to_frustum`` then ``_pixels`` of every polygon (camera frame, (n, 3) each), all at once; None where
+    less than a triangle is left.
+
+    A plane that leaves a polygon unchanged may be applied to it all the same (Sutherland-Hodgman keeps such a
+    polygon vertex for vertex), so each plane is applied to every polygon left: the near plane with the exact
+    distance ``z - NEAR_M``, the side planes with ``@ normal - offset`` over all the polygons' vertices at once,
+    whose rows equal the per-polygon product's (the polygons have 3 or more vertices; only a single-row product
+    is computed differently)."""
+    out: list[np.ndarray | None] = [None] * len(polys)
+    ids = np.array([i for i, p in enumerate(polys) if len(p) >= 3], np.intp)
+    if not len(ids):
+        return out
+    v = np.concatenate([polys[i] for i in ids.tolist()]).astype(np.float64, copy=False)
+    counts = np.array([len(polys[i]) for i in ids.tolist()], np.intp)
+    planes = _frustum(cam.width, cam.f)[1]
+    for n, (normal, offset) in enumerate(planes):
+        dist = v[:, 2] - NEAR_M if n == 0 else v @ normal - offset
+        if dist.min() >= 0:
+            continue  # every vertex inside: the plane keeps every polygon as it is
+        v, counts = _clip_batch(v, counts, dist)
+        keep = counts >= 3
+        if not keep.all():
+            v = v[np.repeat(keep, counts)]
+            counts, ids = counts[keep], ids[keep]
+            if not len(ids):
+                return out
+    f, cx, cy = cam.f, cam.cx, cam.cy  # _pixels' arithmetic
+    inv = f / v[:, 2]
+    pix = np.empty((len(v), 2), np.int32)
+    pix[:, 0] = np.round((cx + v[:, 0] * inv) * 4)
+    pix[:, 1] = np.round((cy + v[:, 1] * inv) * 4)
+    start = 0
+    for i, n in zip(ids.tolist(), counts.tolist(), strict=True):
+        out[i] = pix[start:start + n]
+        start += n
+    return out
 
 
 def _pixels(cam: PinholeCamera, cam_pts: np.ndarray) -> np.ndarray:
@@ -196,7 +225,9 @@ def _draw_ground(img: np.ndarray, geometry: SceneGeometry, cam: PinholeCamera) -
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         pix = _pixels(cam, cc)  # every vertex; only those of `direct` polygons are used
     starts = g.starts.tolist()
-    right, left = ((cc @ normal - offset).tolist() for normal, offset in _frustum(cam.width, cam.f)[1][1:])
+    crossing = np.flatnonzero(to_clip).tolist()  # all layers' polygons that cross a plane, clipped at once
+    clipped_all = dict(zip(crossing, _clip_project_many([cc[starts[i]:starts[i + 1]] for i in crossing], cam),
+                           strict=True))
     for layer in g.layers:
         p0, p1 = layer.first, layer.end
         polys: list[np.ndarray] | np.ndarray
@@ -205,11 +236,7 @@ def _draw_ground(img: np.ndarray, geometry: SceneGeometry, cam: PinholeCamera) -
             polys = block[direct[p0:p1]]
         else:
             polys = [pix[starts[i]:starts[i + 1]] for i in (np.flatnonzero(direct[p0:p1]) + p0).tolist()]
-        clipped = []
-        for i in (np.flatnonzero(to_clip[p0:p1]) + p0).tolist():
-            s, e = starts[i], starts[i + 1]
-            clipped.append(_clip_project(cc[s:e], cam, (right[s:e], left[s:e])))
-        clipped = [c for c in clipped if c is not None]
+        clipped = [c for i in (np.flatnonzero(to_clip[p0:p1]) + p0).tolist() if (c := clipped_all[i]) is not None]
         if clipped:
             polys = [*polys, *clipped]
         if len(polys):
@@ -345,7 +372,10 @@ def _walls(geometry: SceneGeometry, cam: PinholeCamera, faces: list[int], cc: np
     to_clip = ((z < NEAR_M).any(axis=1) | (np.abs(x) > z * (cam.width / 2.0) / cam.f).any(axis=1)).tolist()
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         quarter = _pixels(cam, fc.reshape(-1, 3)).reshape(-1, 4, 2)
-    outlines = [_clip_project(fc[j], cam) if clip else quarter[j] for j, clip in enumerate(to_clip)]
+    crossing = [j for j, clip in enumerate(to_clip) if clip]
+    outlines: list[np.ndarray | None] = list(quarter)
+    for j, outline in zip(crossing, _clip_project_many([fc[j] for j in crossing], cam), strict=True):
+        outlines[j] = outline
     # windows: skipped on faces where even the nearest would be under 2 px tall (the wall reads as a wall)
     tall = (cam.f * 1.6 / np.maximum(z.min(axis=1), NEAR_M) >= 2.0).tolist()
     windows = _window_pixels(cam, bc, [f for f, t in zip(faces, tall, strict=True) if t])
@@ -440,8 +470,7 @@ def _draw_vehicle(img: np.ndarray, cam: PinholeCamera, v: VehicleView, cam_pos: 
     if not quads:
         return
     cc = cam.to_camera(np.array(quads, float).reshape(-1, 3)).reshape(-1, 4, 3)
-    for quad, colour in zip(cc, colours, strict=True):
-        outline = _clip_project(quad, cam)
+    for outline, colour in zip(_clip_project_many(list(cc), cam), colours, strict=True):
         if outline is not None:
             _fill(img, [outline], colour)
 
