@@ -351,17 +351,32 @@ class BuiltinDescriber(VisionDescriber):
         )
 
     # ---- heads above an occluder ---------------------------------------------------------------------------
-    def _heads_only(self, img: np.ndarray, taken: list[tuple[int, int, int, int]]) -> list[PedestrianObservation]:
-        """Pedestrians of whom only the head shows (above a parked car): a hair-and-skin blob outside every
-        figure already found. Distance from the head's size, so everything metric is coarse."""
-        # a head 0.8-2.3 m above the ground and at least 3 m away lies in a band of rows around the horizon
-        # (camera model); searching only there keeps the pass cheap
+    def head_band(self, img: np.ndarray) -> tuple[int, np.ndarray, np.ndarray, np.ndarray]:
+        """The heads-only pass's whole-band work: the band's first row and its dark-hair, grey-hair and
+        hair-or-skin masks. A head 0.8-2.3 m above the ground and at least 3 m away lies in a band of rows around
+        the horizon (camera model); searching only there keeps the pass cheap."""
         r0 = max(0, int(self.cy - self.f * (2.3 - self.h) / 3.0))
         r1 = min(img.shape[0], int(self.cy + self.f * (self.h - 0.8) / 3.0) + 1)
         band = img[r0:r1]
         hair_d = cv2.inRange(band, *_colour_box(palette.HAIR_DARK, 14))
         hair_g = cv2.inRange(band, *_colour_box(palette.HAIR_GREY, 8))
         either = cv2.bitwise_or(cv2.bitwise_or(hair_d, hair_g), cv2.inRange(band, *_colour_box(palette.SKIN, 14)))
+        return r0, hair_d, hair_g, either
+
+    def whole_frame_passes(self, img: np.ndarray) -> None:
+        """Every pass of ``describe`` over the whole frame or band, and nothing per figure (``vpi-sumo
+        bench-vision`` times them alone): the flat-shading check, the clothing mask and its pixel count and
+        bounding rectangle, the heads-only band's masks and their count."""
+        flat_share(img)
+        mask = clothing_mask(img)
+        if cv2.countNonZero(mask):
+            cv2.boundingRect(mask)
+        cv2.countNonZero(self.head_band(img)[3])
+
+    def _heads_only(self, img: np.ndarray, taken: list[tuple[int, int, int, int]]) -> list[PedestrianObservation]:
+        """Pedestrians of whom only the head shows (above a parked car): a hair-and-skin blob outside every
+        figure already found. Distance from the head's size, so everything metric is coarse."""
+        r0, hair_d, hair_g, either = self.head_band(img)
         if not cv2.countNonZero(either):
             return []
         # close the mask (eyes inside the face) only around its pixels: 2 px beyond them it stays empty
