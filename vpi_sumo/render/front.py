@@ -130,8 +130,8 @@ def _clip_project_many(polys: list[np.ndarray], cam: PinholeCamera) -> list[np.n
     v = np.concatenate([polys[i] for i in ids.tolist()]).astype(np.float64, copy=False)
     counts = np.array([len(polys[i]) for i in ids.tolist()], np.intp)
     planes = _frustum(cam.width, cam.f)[1]
-    for n, (normal, offset) in enumerate(planes):
-        dist = v[:, 2] - NEAR_M if n == 0 else v @ normal - offset
+    for plane, (normal, offset) in enumerate(planes):
+        dist = v[:, 2] - NEAR_M if plane == 0 else v @ normal - offset
         if dist.min() >= 0:
             continue  # every vertex inside: the plane keeps every polygon as it is
         v, counts = _clip_batch(v, counts, dist)
