@@ -344,7 +344,9 @@ def step_rows(steps: list[StepRecord]) -> list[tuple[Any, ...]]:
     return list(zip(*columns, strict=True))
 
 
+#: the state vector s_t in a trajectory CSV, in ``StateVector``'s field order (its ``t`` is the ``time`` column)
+STATE_CSV_COLUMNS: tuple[str, ...] = ("time", *_STATE_COLUMNS)
 #: the columns of a trajectory CSV (``StepRecord.to_row``)
-STEP_COLUMNS: tuple[str, ...] = ("time", *_STATE_COLUMNS, "ego_speed", "mode", "tier", "decel_cmd", "ttc",
+STEP_COLUMNS: tuple[str, ...] = (*STATE_CSV_COLUMNS, "ego_speed", "mode", "tier", "decel_cmd", "ttc",
                                  "in_junction", "triggered", "path_offset", "ped_in_corridor", "odometer",
                                  "zone_entry")

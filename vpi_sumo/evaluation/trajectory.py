@@ -8,13 +8,10 @@ from pathlib import Path
 import pandas as pd
 
 from vpi_sumo.errors import InputError
-from vpi_sumo.records import StateVector, StepRecord
+from vpi_sumo.records import STATE_CSV_COLUMNS, StateVector, StepRecord
 
-#: the state vector s_t, in ``StateVector``'s field order (its ``t`` is the ``time`` column)
-STATE_COLUMNS: tuple[str, ...] = ("time", "veh_x", "veh_y", "veh_vx", "veh_vy", "ped_x", "ped_y", "ped_vx",
-                                  "ped_vy", "distance")
 REQUIRED_COLUMNS: tuple[str, ...] = (
-    *STATE_COLUMNS, "ego_speed", "mode", "tier", "decel_cmd", "in_junction", "triggered", "path_offset",
+    *STATE_CSV_COLUMNS, "ego_speed", "mode", "tier", "decel_cmd", "in_junction", "triggered", "path_offset",
     "ped_in_corridor",
 )
 
@@ -51,7 +48,7 @@ def read_trajectory(path: Path) -> list[StepRecord]:
         return [_opt(v) for v in df[name].tolist()] if name in df.columns else [None] * n
 
     # column by column (a row-wise itertuples took most of the report's Figure 6 time); the same conversions
-    t, vx, vy, vvx, vvy, px, py, pvx, pvy, dist = (floats(c) for c in STATE_COLUMNS)
+    t, vx, vy, vvx, vvy, px, py, pvx, pvy, dist = (floats(c) for c in STATE_CSV_COLUMNS)
     ego_speed, decel, offset = floats("ego_speed"), floats("decel_cmd"), floats("path_offset")
     modes = [str(v) for v in df["mode"].tolist()]
     tiers = [int(v) for v in df["tier"].tolist()]
